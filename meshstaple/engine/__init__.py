@@ -1,0 +1,1 @@
+"""Collision engines: exact capsule-chain kernels and a python-fcl mesh backend."""
