@@ -99,27 +99,144 @@ def analytic_chain_volume(segments: np.ndarray, r: float) -> float | None:
     return float(np.pi * r * r * lengths.sum() + (2.0 / 3.0) * np.pi * r**3 * n_free + joint_terms)
 
 
-def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-7, max_n: int = 256) -> tuple[float, float]:
-    """Union volume by ownership quadrature with Richardson refinement.
+def _merge_collinear(segments: np.ndarray, tol: float) -> np.ndarray:
+    """Drop zero-length segments and merge collinear overlapping ones.
+
+    Collinear overlaps (a leg folded onto the crown) are the only way two
+    distinct segments tie in distance over a volume; merging them leaves the
+    union unchanged and makes nearest-segment ownership well defined.
+    """
+    segs = [s for s in segments if np.linalg.norm(s[1] - s[0]) > tol]
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(segs)):
+            for j in range(i + 1, len(segs)):
+                merged = _merge_pair(segs[i], segs[j], tol)
+                if merged is not None:
+                    segs[i] = merged
+                    del segs[j]
+                    changed = True
+                    break
+            if changed:
+                break
+    return np.array(segs).reshape(-1, 2, 3)
+
+
+def _merge_pair(s1: np.ndarray, s2: np.ndarray, tol: float) -> np.ndarray | None:
+    e = s1[1] - s1[0]
+    length = np.linalg.norm(e)
+    e = e / length
+    rel = s2 - s1[0]
+    off = rel - np.outer(rel @ e, e)
+    if np.linalg.norm(off, axis=1).max() > tol:
+        return None
+    t = rel @ e
+    lo, hi = min(t), max(t)
+    if lo > length + tol or hi < -tol:
+        return None
+    if abs(lo - length) <= tol or abs(hi) <= tol:
+        # end-to-end collinear continuation: a straight joint, not an overlap
+        return None
+    a, b = min(0.0, lo), max(length, hi)
+    return np.array([s1[0] + a * e, s1[0] + b * e])
+
+
+def _node_regions(segs: np.ndarray, tol: float):
+    """Nodes and the directions they own (see the quadrature kernel)."""
+    points: list[np.ndarray] = []
+    incident: list[list[tuple[int, np.ndarray]]] = []
+    for i, (a, b) in enumerate(segs):
+        d = (b - a) / np.linalg.norm(b - a)
+        for p, direction in ((a, d), (b, -d)):
+            for k, q in enumerate(points):
+                if np.linalg.norm(q - p) <= tol:
+                    incident[k].append((i, direction))
+                    break
+            else:
+                points.append(p)
+                incident.append([(i, direction)])
+    q = len(points)
+    axis = np.zeros((q, 3))
+    ref = np.zeros((q, 3))
+    phi0 = np.zeros(q)
+    dphi = np.zeros(q)
+    check = np.zeros(q, dtype=np.bool_)
+    ptr = np.zeros(q + 1, dtype=np.int64)
+    inc_seg, inc_dir = [], []
+    from meshstaple.particle.frames import any_perpendicular
+
+    for k, members in enumerate(incident):
+        ptr[k + 1] = ptr[k] + len(members)
+        inc_seg += [i for i, _ in members]
+        inc_dir += [d for _, d in members]
+        if len(members) == 1:
+            d = members[0][1]
+            ref[k] = -d
+            axis[k] = any_perpendicular(d)
+            phi0[k], dphi[k] = -0.5 * np.pi, np.pi
+            continue
+        if len(members) == 2:
+            d1, d2 = members[0][1], members[1][1]
+            normal = np.cross(d1, d2)
+            if np.linalg.norm(normal) > 1e-12:
+                alpha = float(np.arccos(np.clip(d1 @ d2, -1.0, 1.0)))
+                axis[k] = normal / np.linalg.norm(normal)
+                ref[k] = -(d1 + d2) / np.linalg.norm(d1 + d2)
+                phi0[k], dphi[k] = -0.5 * (np.pi - alpha), np.pi - alpha
+                continue
+            if d1 @ d2 < 0:
+                continue  # straight joint: the node owns no volume
+        check[k] = True
+        axis[k] = np.array([0.0, 0.0, 1.0])
+        ref[k] = np.array([1.0, 0.0, 0.0])
+        phi0[k], dphi[k] = 0.0, 2.0 * np.pi
+    return (np.array(points), axis, ref, phi0, dphi, check, ptr,
+            np.array(inc_seg, dtype=np.int64), np.array(inc_dir).reshape(-1, 3))
+
+
+def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-8, max_n: int = 128) -> tuple[float, float]:
+    """Union volume by nearest-feature ownership quadrature, Richardson-refined.
+
+    Parameters
+    ----------
+    segments : (m, 2, 3) float
+    r : float
+        Capsule radius [length].
+    rtol : float
+        Stop when two successive Richardson estimates agree to this.
+    max_n : int
+        Finest resolution tried.
 
     Returns
     -------
     volume : float
     error : float
-        Estimated absolute error of ``volume``.
+        Estimated absolute error of ``volume`` (difference of the last two
+        Richardson estimates).
     """
-    segments = np.ascontiguousarray(segments, dtype=np.float64)
-    n = 16
-    prev = union_volume_quadrature(segments, r, n)
+    segments = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 3)
+    scale = max(float(np.abs(segments).max()), r)
+    tol = 1e-12 * scale
+    segs = np.ascontiguousarray(_merge_collinear(segments, tol))
+    if len(segs) == 0:
+        return float(4.0 / 3.0 * np.pi * r**3), 0.0
+    regions = _node_regions(segs, tol)
+
+    def at(n: int) -> float:
+        return union_volume_quadrature(segs, r, n, *regions)
+
+    n = 8
+    prev = at(n)
     prev_rich = None
     while True:
         n *= 2
-        cur = union_volume_quadrature(segments, r, n)
+        cur = at(n)
         rich = (4.0 * cur - prev) / 3.0
         if prev_rich is not None:
             err = abs(rich - prev_rich)
             if err <= rtol * abs(rich) or n >= max_n:
-                return float(rich), float(max(err, abs(cur - prev) / 3.0) if n >= max_n and err > rtol * abs(rich) else err)
+                return float(rich), float(err)
         prev, prev_rich = cur, rich
 
 

@@ -1,4 +1,4 @@
-"""Quadrature of the volume of a union of capsules (equal radius)."""
+"""Quadrature of the volume of a union of capsules of equal radius."""
 
 from __future__ import annotations
 
@@ -11,40 +11,38 @@ from meshstaple.engine._kernels.geometry import point_segment_dist2
 
 
 @nb.njit(cache=True)
-def _owned_radius(segs, i, x0, y0, z0, ux, uy, uz, r, tie):
-    """Largest rho <= r such that x0 + rho u is no closer to any other segment.
+def _owned_radius(segs, skip, nskip, x0, y0, z0, ux, uy, uz, r):
+    """Largest rho <= r such that x0 + rho u is no closer to any competing segment.
 
     Along the ray, dist(x, seg_j) - rho is non-increasing (distance is
-    1-Lipschitz), so the owned part is an interval [0, rho*] found by
-    bisection. Exact ties (a folded leg lying on the crown, two caps sharing a
-    joint) go to the lower segment index, with tolerance ``tie``.
+    1-Lipschitz), so the owned part of the ray is an interval [0, rho*],
+    found by bisection. ``skip[:nskip]`` lists segments that do not compete.
     """
     best = r
-    m = segs.shape[0]
-    for j in range(m):
-        if j == i:
+    for j in range(segs.shape[0]):
+        excluded = False
+        for k in range(nskip):
+            if skip[k] == j:
+                excluded = True
+        if excluded:
             continue
-        bias = tie if j > i else -tie
         a = segs[j, 0]
         b = segs[j, 1]
         hx = x0 + best * ux
         hy = y0 + best * uy
         hz = z0 + best * uz
-        g = math.sqrt(point_segment_dist2(hx, hy, hz, a[0], a[1], a[2], b[0], b[1], b[2])) - best + bias
-        if g > 0.0:
+        if math.sqrt(point_segment_dist2(hx, hy, hz, a[0], a[1], a[2], b[0], b[1], b[2])) > best:
             continue
-        g0 = math.sqrt(point_segment_dist2(x0, y0, z0, a[0], a[1], a[2], b[0], b[1], b[2])) + bias
-        if g0 <= 0.0:
+        if point_segment_dist2(x0, y0, z0, a[0], a[1], a[2], b[0], b[1], b[2]) <= 0.0:
             return 0.0
         lo = 0.0
         hi = best
-        for _ in range(60):
+        for _ in range(56):
             mid = 0.5 * (lo + hi)
             gx = x0 + mid * ux
             gy = y0 + mid * uy
             gz = z0 + mid * uz
-            gm = math.sqrt(point_segment_dist2(gx, gy, gz, a[0], a[1], a[2], b[0], b[1], b[2])) - mid + bias
-            if gm > 0.0:
+            if math.sqrt(point_segment_dist2(gx, gy, gz, a[0], a[1], a[2], b[0], b[1], b[2])) > mid:
                 lo = mid
             else:
                 hi = mid
@@ -52,20 +50,43 @@ def _owned_radius(segs, i, x0, y0, z0, ux, uy, uz, r, tie):
     return best
 
 
-@nb.njit(cache=True, parallel=True)
-def union_volume_quadrature(segs, r, n):
-    """Volume of the union of capsules of radius r about ``segs`` (m, 2, 3).
+@nb.njit(cache=True)
+def _perpendicular(ex, ey, ez):
+    if abs(ex) < 0.9:
+        fx, fy, fz = 1.0 - ex * ex, -ey * ex, -ez * ex
+    else:
+        fx, fy, fz = -ex * ey, 1.0 - ey * ey, -ez * ey
+    n = math.sqrt(fx * fx + fy * fy + fz * fz)
+    return fx / n, fy / n, fz / n
 
-    Space is split among the segments by nearest-segment ownership. Segment i
-    owns rays leaving its axis perpendicularly (cylinder part) and rays leaving
-    its end points into the outward hemispheres (cap parts) up to the owned
-    radius rho*; the volume is the sum over segments of
-    int int min(r, rho*)^2 / 2 dpsi dt  +  int min(r, rho*)^3 / 3 dOmega,
-    by the midpoint rule with n cells per unit of each angle/length parameter.
+
+@nb.njit(cache=True, parallel=True)
+def union_volume_quadrature(segs, r, n, node_pos, node_axis, node_ref, node_phi0, node_dphi,
+                            node_check, inc_ptr, inc_seg, inc_dir):
+    """Volume of the union of capsules of radius r, by nearest-feature ownership.
+
+    Space is split among *features*: the open cylinder of each segment (points
+    whose nearest backbone point is interior to it) and the ball of each node
+    (points whose nearest backbone point is the node, i.e. directions u with
+    u . d <= 0 for every incident edge direction d). Each feature integrates
+    along rays from its axis or node up to the owned radius rho*:
+
+        V = sum_seg int_0^L int_0^2pi min(r, rho*)^2 / 2 dpsi dt
+          + sum_node int_region min(r, rho*)^3 / 3 dOmega,
+
+    by the midpoint rule. A node's direction region is given in spherical
+    coordinates about ``node_axis`` as the azimuth range
+    [phi0, phi0 + dphi] from ``node_ref``; that range is exact for free ends
+    and two-edge joints (the region's edges are then meridians). Where
+    ``node_check`` is set (nodes of three or more edges), the region is
+    tested pointwise instead. Segments must not overlap collinearly.
     """
     m = segs.shape[0]
-    tie = 1e-10 * r
-    total = np.zeros(m)
+    q = node_pos.shape[0]
+    cyl = np.zeros(m)
+    balls = np.zeros(q)
+    npsi = 4 * n
+    dpsi = 2.0 * math.pi / npsi
     for i in nb.prange(m):
         a = segs[i, 0]
         b = segs[i, 1]
@@ -73,64 +94,65 @@ def union_volume_quadrature(segs, r, n):
         ey = b[1] - a[1]
         ez = b[2] - a[2]
         length = math.sqrt(ex * ex + ey * ey + ez * ez)
-        if length > 0.0:
-            ex /= length
-            ey /= length
-            ez /= length
-        else:
-            ex = 1.0
-            ey = 0.0
-            ez = 0.0
-        # f, g: orthonormal basis perpendicular to e
-        if abs(ex) < 0.9:
-            fx, fy, fz = 0.0 - ex * ex, 0.0 - ey * ex, 0.0 - ez * ex
-            fx += 1.0
-        else:
-            fx, fy, fz = 0.0 - ex * ey, 1.0 - ey * ey, 0.0 - ez * ey
-        fn = math.sqrt(fx * fx + fy * fy + fz * fz)
-        fx /= fn
-        fy /= fn
-        fz /= fn
+        ex /= length
+        ey /= length
+        ez /= length
+        fx, fy, fz = _perpendicular(ex, ey, ez)
         gx = ey * fz - ez * fy
         gy = ez * fx - ex * fz
         gz = ex * fy - ey * fx
+        skip = np.empty(1, dtype=np.int64)
+        skip[0] = i
+        nt = min(max(n, int(math.ceil(n * length / r / 4.0))), 64 * n)
+        dt = length / nt
         acc = 0.0
-        npsi = 4 * n
-        dpsi = 2.0 * math.pi / npsi
-        if length > 0.0:
-            nt = max(n, int(math.ceil(n * length / r / 4.0)))
-            nt = min(nt, 64 * n)
-            dt = length / nt
-            for it in range(nt):
-                t = (it + 0.5) * dt
-                x0 = a[0] + t * ex
-                y0 = a[1] + t * ey
-                z0 = a[2] + t * ez
-                for ip in range(npsi):
-                    psi = (ip + 0.5) * dpsi
-                    c = math.cos(psi)
-                    s = math.sin(psi)
-                    ux = c * fx + s * gx
-                    uy = c * fy + s * gy
-                    uz = c * fz + s * gz
-                    rho = _owned_radius(segs, i, x0, y0, z0, ux, uy, uz, r, tie)
-                    acc += 0.5 * rho * rho * dpsi * dt
-        nmu = n
-        dmu = 1.0 / nmu
-        for end in range(2):
-            sign = -1.0 if end == 0 else 1.0
-            p = a if end == 0 else b
-            for im in range(nmu):
-                mu = (im + 0.5) * dmu
-                sm = math.sqrt(1.0 - mu * mu)
-                for ip in range(npsi):
-                    psi = (ip + 0.5) * dpsi
-                    c = math.cos(psi) * sm
-                    s = math.sin(psi) * sm
-                    ux = sign * mu * ex + c * fx + s * gx
-                    uy = sign * mu * ey + c * fy + s * gy
-                    uz = sign * mu * ez + c * fz + s * gz
-                    rho = _owned_radius(segs, i, p[0], p[1], p[2], ux, uy, uz, r, tie)
-                    acc += rho * rho * rho / 3.0 * dmu * dpsi
-        total[i] = acc
-    return total.sum()
+        for it in range(nt):
+            t = (it + 0.5) * dt
+            x0 = a[0] + t * ex
+            y0 = a[1] + t * ey
+            z0 = a[2] + t * ez
+            for ip in range(npsi):
+                psi = (ip + 0.5) * dpsi
+                c = math.cos(psi)
+                s = math.sin(psi)
+                rho = _owned_radius(segs, skip, 1, x0, y0, z0, c * fx + s * gx, c * fy + s * gy, c * fz + s * gz, r)
+                acc += 0.5 * rho * rho
+        cyl[i] = acc * dpsi * dt
+    for k in nb.prange(q):
+        if node_dphi[k] <= 0.0:
+            continue
+        p = node_pos[k]
+        nx, ny, nz = node_axis[k, 0], node_axis[k, 1], node_axis[k, 2]
+        fx, fy, fz = node_ref[k, 0], node_ref[k, 1], node_ref[k, 2]
+        gx = ny * fz - nz * fy
+        gy = nz * fx - nx * fz
+        gz = nx * fy - ny * fx
+        lo = inc_ptr[k]
+        hi = inc_ptr[k + 1]
+        skip = inc_seg[lo:hi].copy()
+        nphi = max(4, int(math.ceil(npsi * node_dphi[k] / (2.0 * math.pi))))
+        dphi = node_dphi[k] / nphi
+        nmu = 2 * n
+        dmu = 2.0 / nmu
+        acc = 0.0
+        for im in range(nmu):
+            mu = -1.0 + (im + 0.5) * dmu
+            sm = math.sqrt(1.0 - mu * mu)
+            for ip in range(nphi):
+                phi = node_phi0[k] + (ip + 0.5) * dphi
+                c = math.cos(phi) * sm
+                s = math.sin(phi) * sm
+                ux = mu * nx + c * fx + s * gx
+                uy = mu * ny + c * fy + s * gy
+                uz = mu * nz + c * fz + s * gz
+                if node_check[k]:
+                    inside = True
+                    for e in range(lo, hi):
+                        if ux * inc_dir[e, 0] + uy * inc_dir[e, 1] + uz * inc_dir[e, 2] > 0.0:
+                            inside = False
+                    if not inside:
+                        continue
+                rho = _owned_radius(segs, skip, hi - lo, p[0], p[1], p[2], ux, uy, uz, r)
+                acc += rho * rho * rho / 3.0
+        balls[k] = acc * dmu * dphi
+    return cyl.sum() + balls.sum()

@@ -1,0 +1,349 @@
+"""Excluded-volume kernels for round backbones (Eq. 1 and its union estimator).
+
+Particle 1 is fixed in its body frame; particle 2 is rotated by R and its
+reference point placed at x. Two capsule chains of radii r1, r2 overlap iff
+some segment pair is closer than rho = r1 + r2, i.e. iff
+
+    x in U(R) = union_kl A_kl,   A_kl = s_k (+) (-R s_l) (+) Ball(rho),
+
+a union of thickened parallelograms. V_ex = E_R |U(R)|.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from meshstaple.engine._kernels.geometry import segment_segment_dist2
+from meshstaple.engine._kernels.sampling import relative_rotation, uniform, unit_vector
+
+PLAIN_DIMS = 6
+UNION_DIMS = 9
+
+
+@nb.njit(inline="always")
+def _rotate_segments(segs, R, out):
+    for l in range(segs.shape[0]):
+        for e in range(2):
+            for i in range(3):
+                out[l, e, i] = R[i, 0] * segs[l, e, 0] + R[i, 1] * segs[l, e, 1] + R[i, 2] * segs[l, e, 2]
+
+
+BLOCK = 512
+
+
+@nb.njit(inline="always")
+def _chains_overlap(segs1, mid1, half1, rot2, x, rho, work_a, work_b):
+    """True if chain 1 and chain 2 (rotated, translated by x) come closer than rho.
+
+    Segment pairs whose bounding spheres are farther apart than rho are
+    skipped before the exact distance.
+    """
+    rho2 = rho * rho
+    for l in range(rot2.shape[0]):
+        for i in range(3):
+            work_a[i] = rot2[l, 0, i] + x[i]
+            work_b[i] = rot2[l, 1, i] + x[i]
+        mx = 0.5 * (work_a[0] + work_b[0])
+        my = 0.5 * (work_a[1] + work_b[1])
+        mz = 0.5 * (work_a[2] + work_b[2])
+        hl = 0.5 * math.sqrt((work_b[0] - work_a[0]) ** 2 + (work_b[1] - work_a[1]) ** 2 + (work_b[2] - work_a[2]) ** 2)
+        for k in range(segs1.shape[0]):
+            dx = mx - mid1[k, 0]
+            dy = my - mid1[k, 1]
+            dz = mz - mid1[k, 2]
+            reach = half1[k] + hl + rho
+            if dx * dx + dy * dy + dz * dz > reach * reach:
+                continue
+            if segment_segment_dist2(segs1[k, 0], segs1[k, 1], work_a, work_b) <= rho2:
+                return True
+    return False
+
+
+@nb.njit(cache=True, parallel=True)
+def plain_hits(segs1, segs2, rho, radius, key, n, mode, bases):
+    """Eq. (1): overlap indicator of n placements uniform in a ball of ``radius``.
+
+    Returns (n,) uint8 hits, so that the caller sums them in a fixed order.
+    """
+    hits = np.zeros(n, dtype=np.uint8)
+    m1 = segs1.shape[0]
+    mid1 = np.empty((m1, 3))
+    half1 = np.empty(m1)
+    for k in range(m1):
+        for i in range(3):
+            mid1[k, i] = 0.5 * (segs1[k, 0, i] + segs1[k, 1, i])
+        half1[k] = 0.5 * math.sqrt((segs1[k, 1, 0] - segs1[k, 0, 0]) ** 2 + (segs1[k, 1, 1] - segs1[k, 0, 1]) ** 2
+                                   + (segs1[k, 1, 2] - segs1[k, 0, 2]) ** 2)
+    nblocks = (n + BLOCK - 1) // BLOCK
+    for blk in nb.prange(nblocks):
+        R = np.empty((3, 3))
+        t1 = np.empty((3, 3))
+        t2 = np.empty((3, 3))
+        x = np.empty(3)
+        rot2 = np.empty(segs2.shape)
+        wa = np.empty(3)
+        wb = np.empty(3)
+        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
+            c = np.uint64(i) * np.uint64(PLAIN_DIMS)
+            relative_rotation(mode, uniform(key, c), uniform(key, c + np.uint64(1)),
+                              uniform(key, c + np.uint64(2)), bases, R, t1, t2)
+            ux, uy, uz = unit_vector(uniform(key, c + np.uint64(3)), uniform(key, c + np.uint64(4)))
+            r = radius * uniform(key, c + np.uint64(5)) ** (1.0 / 3.0)
+            x[0] = r * ux
+            x[1] = r * uy
+            x[2] = r * uz
+            _rotate_segments(segs2, R, rot2)
+            if _chains_overlap(segs1, mid1, half1, rot2, x, rho, wa, wb):
+                hits[i] = 1
+    return hits
+
+
+@nb.njit(inline="always")
+def _cross(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@nb.njit(inline="always")
+def _norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@nb.njit(inline="always")
+def piece_volume(la, lb, area, rho):
+    """Steiner volume of a parallelogram of sides la, lb and area thickened by rho."""
+    return 4.0 / 3.0 * math.pi * rho**3 + math.pi * rho * rho * (la + lb) + 2.0 * rho * area
+
+
+@nb.njit(inline="always")
+def _perp(a, out):
+    """A unit vector perpendicular to a (any, if a is zero)."""
+    if abs(a[0]) < 0.9 * (_norm(a) + 1e-300):
+        out[0], out[1], out[2] = 0.0, -a[2], a[1]
+    else:
+        out[0], out[1], out[2] = a[2], 0.0, -a[0]
+    n = _norm(out)
+    if n == 0.0:
+        out[0], out[1], out[2] = 1.0, 0.0, 0.0
+        return
+    for i in range(3):
+        out[i] /= n
+
+
+@nb.njit(inline="always")
+def _sample_capsule(p, d, length, rho, u1, u2, u3, u4, out):
+    """Uniform point in the capsule of axis p + t d (unit d), t in [0, length].
+
+    The ball part is a uniform point of a ball whose half pointing along d is
+    moved to the far end.
+    """
+    vcyl = math.pi * rho * rho * length
+    vball = 4.0 / 3.0 * math.pi * rho**3
+    if u1 * (vcyl + vball) < vcyl:
+        e1 = np.empty(3)
+        _perp(d, e1)
+        e2 = np.empty(3)
+        _cross(d, e1, e2)
+        t = length * u1 * (vcyl + vball) / vcyl
+        rr = rho * math.sqrt(u2)
+        ph = 2.0 * math.pi * u3
+        for i in range(3):
+            out[i] = p[i] + t * d[i] + rr * (math.cos(ph) * e1[i] + math.sin(ph) * e2[i])
+        return
+    ux, uy, uz = unit_vector(u2, u3)
+    rr = rho * u4 ** (1.0 / 3.0)
+    end = length if ux * d[0] + uy * d[1] + uz * d[2] >= 0.0 else 0.0
+    out[0] = p[0] + end * d[0] + rr * ux
+    out[1] = p[1] + end * d[1] + rr * uy
+    out[2] = p[2] + end * d[2] + rr * uz
+
+
+@nb.njit(inline="always")
+def _sample_piece(v0, a, b, rho, u1, u2, u3, u4, u5, out):
+    """Uniform point in (parallelogram v0 + [0,1] a + [0,1] b) (+) Ball(rho).
+
+    Steiner decomposition: the slab over the parallelogram, an outer
+    half-cylinder on each edge, and a ball wedge at each vertex spanning its
+    exterior angle; each part is sampled in proportion to its volume.
+    """
+    n = np.empty(3)
+    _cross(a, b, n)
+    area = _norm(n)
+    la = _norm(a)
+    lb = _norm(b)
+    if area <= 1e-12 * (la * lb + 1e-300):
+        # parallel or zero-length sides: the parallelogram is a segment
+        best = -1.0
+        pa = np.empty(3)
+        pb = np.empty(3)
+        for s1 in range(4):
+            for s2 in range(s1 + 1, 4):
+                d2 = 0.0
+                for i in range(3):
+                    c1 = v0[i] + (s1 & 1) * a[i] + (s1 >> 1) * b[i]
+                    c2 = v0[i] + (s2 & 1) * a[i] + (s2 >> 1) * b[i]
+                    d2 += (c2 - c1) ** 2
+                if d2 > best:
+                    best = d2
+                    for i in range(3):
+                        pa[i] = v0[i] + (s1 & 1) * a[i] + (s1 >> 1) * b[i]
+                        pb[i] = v0[i] + (s2 & 1) * a[i] + (s2 >> 1) * b[i]
+        length = math.sqrt(best)
+        d = np.empty(3)
+        if length > 0.0:
+            for i in range(3):
+                d[i] = (pb[i] - pa[i]) / length
+        else:
+            d[0], d[1], d[2] = 1.0, 0.0, 0.0
+        _sample_capsule(pa, d, length, rho, u1, u2, u3, u4, out)
+        return
+    for i in range(3):
+        n[i] /= area
+    vslab = 2.0 * rho * area
+    vedge = math.pi * rho * rho * (la + lb)
+    vvert = 4.0 / 3.0 * math.pi * rho**3
+    total = vslab + vedge + vvert
+    pick = u1 * total
+    if pick < vslab:
+        s = pick / vslab
+        for i in range(3):
+            out[i] = v0[i] + s * a[i] + u2 * b[i] + (2.0 * u3 - 1.0) * rho * n[i]
+        return
+    # vertices in order v0, v0+a, v0+a+b, v0+b; edges e_k from vertex k to k+1
+    verts = np.empty((4, 3))
+    edges = np.empty((4, 3))
+    for i in range(3):
+        verts[0, i] = v0[i]
+        verts[1, i] = v0[i] + a[i]
+        verts[2, i] = v0[i] + a[i] + b[i]
+        verts[3, i] = v0[i] + b[i]
+        edges[0, i] = a[i]
+        edges[1, i] = b[i]
+        edges[2, i] = -a[i]
+        edges[3, i] = -b[i]
+    # outward in-plane normals: the polygon winds counter-clockwise about n
+    outw = np.empty((4, 3))
+    tmp = np.empty(3)
+    for k in range(4):
+        _cross(edges[k], n, tmp)
+        ln = _norm(tmp)
+        for i in range(3):
+            outw[k, i] = tmp[i] / ln
+    if pick < vslab + vedge:
+        # four half-cylinders, of volume pi rho^2 / 2 per unit length
+        target = (pick - vslab) / vedge * (la + lb)
+        lens = (la, lb, la, lb)
+        acc = 0.0
+        k = 3
+        for kk in range(4):
+            if target < acc + 0.5 * lens[kk]:
+                k = kk
+                break
+            acc += 0.5 * lens[kk]
+        t = min(max((target - acc) / (0.5 * lens[k]), 0.0), 1.0)
+        rr = rho * math.sqrt(u2)
+        ph = math.pi * (u3 - 0.5)
+        for i in range(3):
+            out[i] = verts[k, i] + t * edges[k, i] + rr * (math.cos(ph) * outw[k, i] + math.sin(ph) * n[i])
+        return
+    # vertex wedges: vertex k lies between edge k-1 (normal outw[k-1]) and edge k
+    cosg = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb)
+    gamma = math.acos(min(1.0, max(-1.0, cosg)))
+    ext = (math.pi - gamma, gamma, math.pi - gamma, gamma)
+    target = u2 * 2.0 * math.pi
+    acc = 0.0
+    k = 3
+    for kk in range(4):
+        if target < acc + ext[kk]:
+            k = kk
+            break
+        acc += ext[kk]
+    phi = min(max(target - acc, 0.0), ext[k])
+    w0 = outw[(k + 3) % 4]
+    w1 = np.empty(3)
+    _cross(n, w0, w1)
+    mu = 2.0 * u3 - 1.0
+    sm = math.sqrt(max(0.0, 1.0 - mu * mu))
+    rr = rho * u4 ** (1.0 / 3.0)
+    for i in range(3):
+        out[i] = verts[k, i] + rr * (mu * n[i] + sm * (math.cos(phi) * w0[i] + math.sin(phi) * w1[i]))
+
+
+@nb.njit(cache=True, parallel=True)
+def union_samples(segs1, segs2, rho, key, n, mode, bases, mean_total):
+    """Union (Karp-Luby-Madras) estimator of |U(R)|, one value per sample.
+
+    For a rotation R, pick a piece A_kl with probability |A_kl| / W(R),
+    W = sum |A_kl|, draw x uniformly in it and return W / c(x), where c(x)
+    is the number of pieces holding x: an unbiased estimate of |U(R)|.
+    When ``mean_total`` > 0 (isotropic orientations, E[W] known in closed
+    form), return the control-variate form E[W] - W (1 - 1/c), which has
+    the same mean and far smaller variance.
+    """
+    m1 = segs1.shape[0]
+    m2 = segs2.shape[0]
+    out = np.empty(n)
+    rho2 = rho * rho
+    for i in nb.prange(n):
+        c = np.uint64(i) * np.uint64(UNION_DIMS)
+        R = np.empty((3, 3))
+        t1 = np.empty((3, 3))
+        t2 = np.empty((3, 3))
+        relative_rotation(mode, uniform(key, c), uniform(key, c + np.uint64(1)), uniform(key, c + np.uint64(2)),
+                          bases, R, t1, t2)
+        rot2 = np.empty(segs2.shape)
+        _rotate_segments(segs2, R, rot2)
+        vols = np.empty(m1 * m2)
+        cross = np.empty(3)
+        a = np.empty(3)
+        b = np.empty(3)
+        total = 0.0
+        for k in range(m1):
+            for l in range(m2):
+                for j in range(3):
+                    a[j] = segs1[k, 1, j] - segs1[k, 0, j]
+                    b[j] = rot2[l, 0, j] - rot2[l, 1, j]
+                _cross(a, b, cross)
+                v = piece_volume(_norm(a), _norm(b), _norm(cross), rho)
+                vols[k * m2 + l] = v
+                total += v
+        target = uniform(key, c + np.uint64(3)) * total
+        pick = m1 * m2 - 1
+        acc = 0.0
+        for p in range(m1 * m2):
+            acc += vols[p]
+            if target < acc:
+                pick = p
+                break
+        k = pick // m2
+        l = pick % m2
+        v0 = np.empty(3)
+        for j in range(3):
+            a[j] = segs1[k, 1, j] - segs1[k, 0, j]
+            b[j] = rot2[l, 0, j] - rot2[l, 1, j]
+            v0[j] = segs1[k, 0, j] - rot2[l, 0, j]
+        x = np.empty(3)
+        _sample_piece(v0, a, b, rho, uniform(key, c + np.uint64(4)), uniform(key, c + np.uint64(5)),
+                      uniform(key, c + np.uint64(6)), uniform(key, c + np.uint64(7)),
+                      uniform(key, c + np.uint64(8)), x)
+        count = 1
+        qa = np.empty(3)
+        qb = np.empty(3)
+        for kk in range(m1):
+            for ll in range(m2):
+                if kk == k and ll == l:
+                    continue
+                for j in range(3):
+                    qa[j] = rot2[ll, 0, j] + x[j]
+                    qb[j] = rot2[ll, 1, j] + x[j]
+                if segment_segment_dist2(segs1[kk, 0], segs1[kk, 1], qa, qb) <= rho2:
+                    count += 1
+        if mean_total > 0.0:
+            out[i] = mean_total - total * (1.0 - 1.0 / count)
+        else:
+            out[i] = total / count
+    return out
