@@ -218,6 +218,7 @@ _SAMPLING = {
     "directions": (_count, 1),
     "segments": (lambda k, v: _count(k, v, 3), 32),
     "chunk": (_count, 65536),
+    "tbt_chunk": (_count, 4096),
 }
 
 _SECTIONS = {"particle": _PARTICLE, "model": _MODEL, "sampling": _SAMPLING}
@@ -271,6 +272,7 @@ class SamplingSpec:
     directions: int = 1
     segments: int = 32
     chunk: int = 65536
+    tbt_chunk: int = 4096
 
 
 @dataclass(frozen=True)

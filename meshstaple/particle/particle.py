@@ -163,8 +163,16 @@ class Particle:
 
     @cached_property
     def segments(self) -> np.ndarray:
-        """(m, 2, 3) float: backbone segments in design coordinates."""
-        return self.nodes[self.edges] if len(self.edges) else np.zeros((0, 2, 3))
+        """(m, 2, 3) float: backbone segments in design coordinates.
+
+        A backbone without edges (a sphere) has one zero-length segment per
+        node, so that every engine sees capsules.
+        """
+        if len(self.edges):
+            return self.nodes[self.edges]
+        if self.surface is not None:
+            return np.zeros((0, 2, 3))
+        return np.repeat(self.nodes[:, None], 2, axis=1)
 
     @cached_property
     def segment_lengths(self) -> np.ndarray:

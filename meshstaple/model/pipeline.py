@@ -1,0 +1,173 @@
+"""Run the models a config asks for, computing only what its outputs need.
+
+Dependencies between outputs (paper equation in brackets):
+
+    v_ex (1) -> phi (3), pf (2), r_ex (4)
+    r_ex -> p_v (5) -> p_e (6) -> p_et (7) -> p_t (8)
+    phi, p_t -> phi_t (9)
+
+Asking for p_v runs no engagement and no bounce; asking for v_ex alone runs
+no throw at all, and a capsule run builds no mesh.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from meshstaple import __version__
+from meshstaple.config import Config, build_particle
+from meshstaple.model.estimate import Estimate, RunStats
+from meshstaple.model.excluded_volume import (
+    ExcludedVolume,
+    excluded_radius,
+    packing_density,
+    packing_fraction,
+)
+from meshstaple.model.montecarlo import Budget
+from meshstaple.particle.particle import Particle
+
+__all__ = ["RunResult", "run_config", "run_particle", "needed_stages"]
+
+TBT_OUTPUTS = ("p_v", "p_e", "p_et", "p_t", "phi_t")
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Estimates of one design, with how they were obtained.
+
+    Attributes
+    ----------
+    results : dict of str to Estimate
+        The requested outputs, in the order asked.
+    samples : int
+        Monte Carlo samples over all stages.
+    seed : int
+    wall_s : float
+        Wall time of the whole run [s].
+    backend : str
+    stages : dict of str to RunStats
+        Per-stage bookkeeping (``v_ex``, ``tbt``).
+    notes : tuple of str
+        Anything the user must know (a time budget that ran out before the
+        target precision, the placement rejection rate).
+    extra : dict
+        Diagnostics that are not outputs (rejection rate, estimator).
+    """
+
+    results: dict
+    samples: int
+    seed: int
+    wall_s: float
+    backend: str
+    stages: dict
+    notes: tuple = ()
+    extra: dict = field(default_factory=dict)
+    version: str = __version__
+
+    def to_dict(self) -> dict:
+        return {
+            "results": {k: {"value": e.value, "stderr": e.stderr} for k, e in self.results.items()},
+            "samples": self.samples,
+            "seed": self.seed,
+            "wall_s": self.wall_s,
+            "backend": self.backend,
+            "version": self.version,
+            "stages": {k: {"samples": s.samples, "wall_s": s.wall_s, "stop": s.stop, "target_met": s.target_met}
+                       for k, s in self.stages.items()},
+            "notes": list(self.notes),
+            "extra": self.extra,
+        }
+
+
+def needed_stages(outputs: tuple[str, ...]) -> dict[str, bool]:
+    """Which stages a set of outputs needs."""
+    outs = set(outputs)
+    return {
+        "v_ex": True,
+        "throw": bool(outs & set(TBT_OUTPUTS)),
+        "engage": bool(outs & {"p_e", "p_et", "p_t", "phi_t"}),
+        "bounce": bool(outs & {"p_et", "p_t", "phi_t"}),
+    }
+
+
+def run_config(config: Config, progress=None) -> RunResult:
+    """Build the config's particle and run :func:`run_particle` on it."""
+    particle = build_particle(config.particle, config.base_dir)
+    return run_particle(particle, config, progress=progress)
+
+
+def run_particle(particle: Particle, config: Config, progress=None) -> RunResult:
+    """Run the excluded-volume and throw-bounce-tangle models on a particle.
+
+    Parameters
+    ----------
+    particle : Particle
+    config : Config
+        Model and sampling settings (the particle section is not read).
+    progress : callable, optional
+        progress(stage, samples, rse) after each chunk.
+
+    Returns
+    -------
+    RunResult
+    """
+    t0 = time.perf_counter()
+    model, sampling = config.model, config.sampling
+    outputs = model.outputs
+    stages = needed_stages(outputs)
+    budget = Budget(sampling.samples, sampling.target_rse, sampling.time_budget, sampling.chunk)
+    notes = []
+    vex_model = ExcludedVolume(
+        estimator=sampling.estimator,
+        orientation=model.orientation,
+        pancake_rule=model.pancake_rule,
+        sampling_radius=model.sampling_radius,
+        backend=sampling.backend,
+        segments=sampling.segments,
+    )
+    stage_progress = (lambda n, r: progress("v_ex", n, r)) if progress else None
+    vex = vex_model.run(particle, seed=sampling.seed, budget=budget, progress=stage_progress)
+    values: dict[str, Estimate] = {"v_ex": vex.v_ex}
+    values["phi"] = packing_density(vex.v_ex, model.packing_constant, particle.reference_length)
+    values["pf"] = packing_fraction(vex.v_ex, model.packing_constant, particle.volume) if "pf" in outputs else None
+    values["r_ex"] = excluded_radius(vex.v_ex)
+    run_stages: dict[str, RunStats] = {"v_ex": vex.stats}
+    extra = {"v_ex_estimator": vex.estimator, "sampling_radius": vex.sampling_radius}
+    samples = vex.stats.samples
+    if vex.stats.target_met is False:
+        notes.append(f"v_ex: time budget of {sampling.time_budget:g} s ended before target_rse {sampling.target_rse:g}")
+    if stages["throw"]:
+        from meshstaple.model.tbt import ThrowBounceTangle
+
+        tbt = ThrowBounceTangle.from_spec(model, sampling)
+        tbt_progress = (lambda n, r: progress("tbt", n, r)) if progress else None
+        remaining = None if sampling.time_budget is None else max(sampling.time_budget - vex.stats.wall_s, 0.0)
+        res = tbt.run(
+            particle,
+            r_ex=values["r_ex"].value,
+            seed=sampling.seed,
+            budget=Budget(sampling.samples, sampling.target_rse, remaining, sampling.tbt_chunk),
+            outputs=outputs,
+            progress=tbt_progress,
+        )
+        values.update(res.probabilities)
+        if "phi_t" in outputs:
+            values["phi_t"] = res.density(values["phi"])
+        run_stages["tbt"] = res.stats
+        samples += res.stats.samples
+        extra["rejection_rate"] = res.rejection_rate
+        extra["placements_accepted"] = res.accepted
+        if res.stats.target_met is False:
+            notes.append(f"tbt: time budget ended before target_rse {sampling.target_rse:g}")
+    results = {k: values[k] for k in outputs}
+    return RunResult(
+        results=results,
+        samples=samples,
+        seed=sampling.seed,
+        wall_s=time.perf_counter() - t0,
+        backend=vex.backend,
+        stages=run_stages,
+        notes=tuple(notes),
+        extra=extra,
+    )

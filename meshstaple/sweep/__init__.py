@@ -1,0 +1,1 @@
+"""Sweeps over design spaces: grids, a resumable store, local and Dask execution."""
