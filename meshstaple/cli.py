@@ -47,6 +47,9 @@ def format_table(name: str, result) -> str:
         f"{'output':<8} {'value':>14} {'stderr':>11} {'rse':>9}",
     ]
     for key, est in result.results.items():
+        if math.isnan(est.value):
+            lines.append(f"{key:<8} {'undefined':>14}")
+            continue
         rse = f"{100 * est.rse:.3f}%" if math.isfinite(est.rse) else "-"
         lines.append(f"{key:<8} {est.value:>14.6g} {est.stderr:>11.2g} {rse:>9}")
     lines.append(f"samples {result.samples}  wall {result.wall_s:.2f} s")

@@ -112,13 +112,6 @@ def _fraction(key: str, v: Any) -> float:
     return x
 
 
-def _open_unit(key: str, v: Any) -> float:
-    x = _number(key, v)
-    if not 0.0 < x < 1.0:
-        raise InputError(key, f"must be in (0, 1), got {v!r}")
-    return x
-
-
 def _cross_section(key: str, v: Any):
     if v in ("round", "square"):
         return v
@@ -204,8 +197,7 @@ _MODEL = {
     "sampling_radius": (_optional(_positive), None),
     "bounce": (_choice(("hemisphere", "reflection_cone")), "hemisphere"),
     "bounce_cone": (_angle, 45.0),
-    "trap": (_choice(("corner", "deeper")), "corner"),
-    "trap_depth": (_open_unit, 0.5),
+    "trap": (_choice(("blocked", "corner")), "blocked"),
 }
 
 _SAMPLING = {
@@ -257,8 +249,7 @@ class ModelSpec:
     sampling_radius: float | None = None
     bounce: str = "hemisphere"
     bounce_cone: float = 45.0
-    trap: str = "corner"
-    trap_depth: float = 0.5
+    trap: str = "blocked"
 
 
 @dataclass(frozen=True)

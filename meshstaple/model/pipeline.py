@@ -12,6 +12,7 @@ no throw at all, and a capsule run builds no mesh.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -67,7 +68,7 @@ class RunResult:
 
     def to_dict(self) -> dict:
         return {
-            "results": {k: {"value": e.value, "stderr": e.stderr} for k, e in self.results.items()},
+            "results": {k: _json_estimate(e) for k, e in self.results.items()},
             "samples": self.samples,
             "seed": self.seed,
             "wall_s": self.wall_s,
@@ -78,6 +79,13 @@ class RunResult:
             "notes": list(self.notes),
             "extra": self.extra,
         }
+
+
+def _json_estimate(e: Estimate) -> dict:
+    """An estimate as JSON; an undefined one (p_et with nothing engaged) is null."""
+    if math.isnan(e.value):
+        return {"value": None, "stderr": None, "n_samples": e.n_samples}
+    return {"value": e.value, "stderr": e.stderr, "n_samples": e.n_samples}
 
 
 def needed_stages(outputs: tuple[str, ...]) -> dict[str, bool]:
@@ -158,6 +166,8 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         samples += res.stats.samples
         extra["rejection_rate"] = res.rejection_rate
         extra["placements_accepted"] = res.accepted
+        if "p_et" in res.probabilities and math.isnan(res.probabilities["p_et"].value):
+            notes.append(f"p_et is undefined: no placement of {res.accepted} engaged")
         if res.stats.target_met is False:
             notes.append(f"tbt: time budget ended before target_rse {sampling.target_rse:g}")
     results = {k: values[k] for k in outputs}
