@@ -195,7 +195,72 @@ def _node_regions(segs: np.ndarray, tol: float):
             np.array(inc_seg, dtype=np.int64), np.array(inc_dir).reshape(-1, 3))
 
 
-def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-8, max_n: int = 128) -> tuple[float, float]:
+def _near_stretches(segs: np.ndarray, r: float) -> tuple[np.ndarray, float]:
+    """Stretches of each segment's axis within 2r of another segment.
+
+    Off these stretches the whole disc of radius r about the axis belongs to
+    the segment. dist(p(t), seg_j) is convex in t, so each neighbour gives
+    one interval, found by bisection on either side of the closest point.
+
+    Returns
+    -------
+    tasks : (T, 3) float
+        Rows (segment, t0, t1), t in length units along the segment.
+    free_length : float
+        Total axis length outside the stretches.
+    """
+    from meshstaple.engine._kernels.geometry import point_segment_dist2, segment_segment_closest
+
+    tasks = []
+    free = 0.0
+    reach = 2.0 * r
+    for i, (a, b) in enumerate(segs):
+        length = float(np.linalg.norm(b - a))
+        e = (b - a) / length
+        spans = []
+        for j, (c, d) in enumerate(segs):
+            if j == i:
+                continue
+            s_star, _, d2 = segment_segment_closest(a, b, c, d)
+            if d2 >= reach * reach:
+                continue
+
+            def near(t):
+                x = a + t * e
+                return point_segment_dist2(x[0], x[1], x[2], c[0], c[1], c[2], d[0], d[1], d[2]) < reach * reach
+
+            t_star = s_star * length
+            lo, hi = 0.0, t_star
+            if near(0.0):
+                lo_end = 0.0
+            else:
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (lo, mid) if near(mid) else (mid, hi)
+                lo_end = lo
+            lo, hi = t_star, length
+            if near(length):
+                hi_end = length
+            else:
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (mid, hi) if near(mid) else (lo, mid)
+                hi_end = hi
+            spans.append((lo_end, hi_end))
+        spans.sort()
+        merged = []
+        for lo, hi in spans:
+            if merged and lo <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], hi)
+            else:
+                merged.append([lo, hi])
+        covered = sum(hi - lo for lo, hi in merged)
+        free += length - covered
+        tasks += [(i, lo, hi) for lo, hi in merged]
+    return np.array(tasks, dtype=np.float64).reshape(-1, 3), free
+
+
+def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-6, max_n: int = 128) -> tuple[float, float]:
     """Union volume by nearest-feature ownership quadrature, Richardson-refined.
 
     Parameters
@@ -212,8 +277,9 @@ def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-8, max_n:
     -------
     volume : float
     error : float
-        Estimated absolute error of ``volume`` (difference of the last two
-        Richardson estimates).
+        Estimated absolute error of ``volume``: the larger of the change
+        between the last two Richardson estimates and the last Richardson
+        correction.
     """
     segments = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 3)
     scale = max(float(np.abs(segments).max()), r)
@@ -222,9 +288,11 @@ def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-8, max_n:
     if len(segs) == 0:
         return float(4.0 / 3.0 * np.pi * r**3), 0.0
     regions = _node_regions(segs, tol)
+    tasks, free = _near_stretches(segs, r)
+    exact_part = np.pi * r * r * free
 
     def at(n: int) -> float:
-        return union_volume_quadrature(segs, r, n, *regions)
+        return exact_part + union_volume_quadrature(segs, r, n, tasks, *regions)
 
     n = 8
     prev = at(n)
@@ -234,7 +302,7 @@ def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-8, max_n:
         cur = at(n)
         rich = (4.0 * cur - prev) / 3.0
         if prev_rich is not None:
-            err = abs(rich - prev_rich)
+            err = max(abs(rich - prev_rich), abs(cur - prev) / 3.0)
             if err <= rtol * abs(rich) or n >= max_n:
                 return float(rich), float(err)
         prev, prev_rich = cur, rich

@@ -61,7 +61,7 @@ def _perpendicular(ex, ey, ez):
 
 
 @nb.njit(cache=True, parallel=True)
-def union_volume_quadrature(segs, r, n, node_pos, node_axis, node_ref, node_phi0, node_dphi,
+def union_volume_quadrature(segs, r, n, tasks, node_pos, node_axis, node_ref, node_phi0, node_dphi,
                             node_check, inc_ptr, inc_seg, inc_dir):
     """Volume of the union of capsules of radius r, by nearest-feature ownership.
 
@@ -80,14 +80,19 @@ def union_volume_quadrature(segs, r, n, node_pos, node_axis, node_ref, node_phi0
     and two-edge joints (the region's edges are then meridians). Where
     ``node_check`` is set (nodes of three or more edges), the region is
     tested pointwise instead. Segments must not overlap collinearly.
+
+    Only the cylinder stretches listed in ``tasks`` (rows: segment, t0, t1)
+    are integrated; elsewhere no other segment comes near and the caller
+    adds pi r^2 per unit length exactly.
     """
-    m = segs.shape[0]
     q = node_pos.shape[0]
-    cyl = np.zeros(m)
+    ntask = tasks.shape[0]
+    cyl = np.zeros(ntask)
     balls = np.zeros(q)
     npsi = 4 * n
     dpsi = 2.0 * math.pi / npsi
-    for i in nb.prange(m):
+    for task in nb.prange(ntask):
+        i = int(tasks[task, 0])
         a = segs[i, 0]
         b = segs[i, 1]
         ex = b[0] - a[0]
@@ -103,11 +108,13 @@ def union_volume_quadrature(segs, r, n, node_pos, node_axis, node_ref, node_phi0
         gz = ex * fy - ey * fx
         skip = np.empty(1, dtype=np.int64)
         skip[0] = i
-        nt = min(max(n, int(math.ceil(n * length / r / 4.0))), 64 * n)
-        dt = length / nt
+        t0 = tasks[task, 1]
+        span = tasks[task, 2] - t0
+        nt = min(max(n, int(math.ceil(n * span / r))), 256 * n)
+        dt = span / nt
         acc = 0.0
         for it in range(nt):
-            t = (it + 0.5) * dt
+            t = t0 + (it + 0.5) * dt
             x0 = a[0] + t * ex
             y0 = a[1] + t * ey
             z0 = a[2] + t * ez
@@ -117,7 +124,7 @@ def union_volume_quadrature(segs, r, n, node_pos, node_axis, node_ref, node_phi0
                 s = math.sin(psi)
                 rho = _owned_radius(segs, skip, 1, x0, y0, z0, c * fx + s * gx, c * fy + s * gy, c * fz + s * gz, r)
                 acc += 0.5 * rho * rho
-        cyl[i] = acc * dpsi * dt
+        cyl[task] = acc * dpsi * dt
     for k in nb.prange(q):
         if node_dphi[k] <= 0.0:
             continue

@@ -1,0 +1,81 @@
+"""Bad input: one clear line on stderr naming the key, exit code 2, no traceback."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from meshstaple.cli import main
+
+STANDARD = Path(__file__).resolve().parents[1] / "configs" / "standard_staple.yaml"
+
+
+def run_cli(args, capsys):
+    code = main(args)
+    captured = capsys.readouterr()
+    return code, captured.err
+
+
+def write(tmp_path, text, name="bad.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+CASES = [
+    ("particle:\n  angel: 60\n", "particle.angel", "did you mean particle.angle"),
+    ("particle:\n  angle: sixty\n", "particle.angle", "expected a number"),
+    ("particle:\n  leg: -0.5\n", "particle.leg", "positive"),
+    ("particle:\n  crown: 0\n", "particle.crown", "positive"),
+    ("particle:\n  diameter: 0\n", "particle.diameter", "positive"),
+    ("particle:\n  angle: 200\n", "particle.angle", "outside [0, 180]"),
+    ("particle:\n  angle: -1\n", "particle.angle", "outside [0, 180]"),
+    ("particle:\n  leg: 0.9\n  angle: 30\n", "particle.leg", "legs cross"),
+    ("particle:\n  kind: backbone\n  nodes: [[0,0,0],[1,0,0]]\n  edges: [[0,1]]\n  nets: [[0,1,7]]\n",
+     "particle.nets[0]", "nodes are 0..1"),
+    ("particle:\n  kind: backbone\n  nodes: [[0,0,0],[1,0,0]]\n  edges: [[0,5]]\n", "particle.edges", "outside"),
+    ("particle:\n  kind: stapel\n", "particle.kind", "did you mean 'staple'"),
+    ("particle:\n  cross_section: hexagon\n", "particle.cross_section", "not one of"),
+    ("sampling:\n  samples: 1.5\n", "sampling.samples", "whole number"),
+    ("sampling:\n  backend: gpu\n", "sampling.backend", "not one of"),
+    ("model:\n  outputs: [v_ex, phi_tt]\n", "model.outputs", "did you mean 'phi_t'"),
+    ("modle:\n  outputs: [v_ex]\n", "modle", "did you mean model"),
+    ("", "bad.yaml", "empty"),
+    ("particle: [1, 2\n", "bad.yaml", "malformed YAML"),
+    ("- just\n- a list\n", "bad", "expected a mapping"),
+]
+
+
+@pytest.mark.parametrize("text,key,rule", CASES)
+def test_bad_config_exits_2_naming_the_key(tmp_path, capsys, text, key, rule):
+    code, err = run_cli(["run", write(tmp_path, text)], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert key in lines[0] and rule in lines[0], lines[0]
+
+
+def test_bad_override_names_the_key(capsys):
+    code, err = run_cli(["run", str(STANDARD), "--set", "particle.angle=500"], capsys)
+    assert code == 2 and "particle.angle" in err and "500" in err
+
+
+def test_missing_file(capsys, tmp_path):
+    code, err = run_cli(["run", str(tmp_path / "nope.yaml")], capsys)
+    assert code == 2 and "nope.yaml" in err and "cannot read" in err
+
+
+def test_no_traceback_in_a_real_process(tmp_path):
+    path = write(tmp_path, "particle:\n  angel: 60\n")
+    proc = subprocess.run([sys.executable, "-m", "meshstaple.cli", "run", path], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().startswith("meshstaple: error: particle.angel")
+
+
+def test_override_sets_values(tmp_path):
+    from meshstaple.config import load_config
+
+    cfg = load_config(STANDARD, ["particle.angle=60", "sampling.seed=3", "model.outputs=[v_ex]"])
+    assert cfg.particle.angle == 60 and cfg.sampling.seed == 3 and cfg.model.outputs == ("v_ex",)

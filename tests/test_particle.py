@@ -1,0 +1,141 @@
+"""Particle model and factories: conventions, exact volumes, frames, poses."""
+
+import math
+
+import numpy as np
+import pytest
+
+from meshstaple.errors import InputError
+from meshstaple.particle import backbone, barbed_staple, sphere, staple, star, zshape
+from meshstaple.particle.volume import analytic_chain_volume, quadrature_volume, round_volume
+
+
+def capsule_volume(length, r):
+    return math.pi * r * r * length + 4.0 / 3.0 * math.pi * r**3
+
+
+def test_staple_conventions():
+    p = staple(crown=1.0, leg=0.5, angle=90, diameter=0.035)
+    tip_a, a, b, tip_b = p.nodes
+    np.testing.assert_allclose(a, [-0.5, 0, 0])
+    np.testing.assert_allclose(b, [0.5, 0, 0])
+    np.testing.assert_allclose(tip_a, [-0.5, 0.5, 0], atol=1e-15)
+    np.testing.assert_allclose(tip_b, [0.5, 0.5, 0], atol=1e-15)
+    assert p.length == pytest.approx(2.0)
+    # the reference point is the length-weighted centroid
+    np.testing.assert_allclose(p.centroid, [0, 0.125, 0], atol=1e-15)
+    assert p.net_area == pytest.approx(0.5)
+
+
+def test_hook_leans_inward_and_rod_limit():
+    p = staple(angle=60)
+    assert p.nodes[0, 0] > -0.5 and p.nodes[3, 0] < 0.5
+    rod = staple(angle=180, leg=0.5)
+    assert np.allclose(rod.nodes[:, 1:], 0) and rod.nodes[:, 0].max() - rod.nodes[:, 0].min() == pytest.approx(2.0)
+    assert rod.net_area == pytest.approx(0.0, abs=1e-15)
+
+
+def test_twist_turns_legs_about_crown():
+    p = staple(angle=90, twist=90)
+    left = p.nodes[0] - p.nodes[1]
+    right = p.nodes[3] - p.nodes[2]
+    # +beta/2 and -beta/2 about x: legs at +45 and -45 degrees out of plane
+    assert math.degrees(math.atan2(left[2], left[1])) == pytest.approx(45)
+    assert math.degrees(math.atan2(right[2], right[1])) == pytest.approx(-45)
+    assert np.dot(left, right) == pytest.approx(0.0, abs=1e-12)
+    # the net is non-planar: its fan triangles have different normals
+    t = p.net_triangles
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    n = n / np.linalg.norm(n, axis=1)[:, None]
+    assert np.abs(n @ n[0]).min() < 0.99
+
+
+def test_crossing_legs_rejected_and_fold_back_valid():
+    with pytest.raises(InputError, match="particle.leg"):
+        staple(leg=0.6, angle=0)
+    folded = staple(leg=0.4, angle=0)
+    assert folded.net_area == pytest.approx(0.0, abs=1e-15)
+
+
+@pytest.mark.parametrize("angle", [30, 60, 90, 120, 150])
+@pytest.mark.parametrize("diameter", [0.0001, 0.035, 0.1])
+def test_analytic_volume_matches_quadrature(angle, diameter):
+    p = staple(angle=angle, diameter=diameter)
+    exact = analytic_chain_volume(p.body_segments, diameter / 2)
+    assert exact is not None
+    quad, err = quadrature_volume(p.body_segments, diameter / 2)
+    assert abs(quad - exact) <= 3 * err
+    assert abs(quad - exact) / exact < 2e-6
+
+
+def test_volume_counts_every_overlap():
+    r = 0.0175
+    # a leg folded back onto the crown adds nothing
+    assert staple(angle=0, leg=0.4).volume == pytest.approx(capsule_volume(1.0, r), rel=1e-10)
+    # a straight staple is a rod of length l + 2w
+    assert staple(angle=180).volume == pytest.approx(capsule_volume(2.0, r), rel=1e-12)
+    # a sphere
+    assert sphere(1.0).volume == pytest.approx(math.pi / 6, rel=1e-14)
+    # duplicated segment
+    seg = np.array([[[0, 0, 0], [1, 0, 0]]], float)
+    assert round_volume(np.concatenate([seg, seg]), r) == pytest.approx(capsule_volume(1, r), rel=1e-12)
+    # thick staple: joints overlap strongly, volume below the naive sum
+    thick = staple(diameter=0.3)
+    naive = math.pi * 0.15**2 * 2.0 + 4 / 3 * math.pi * 0.15**3
+    assert thick.volume < naive
+
+
+def test_near_fold_volume_converges():
+    # theta = 0.5 deg: legs almost on the crown, no closed form; the quadrature
+    # is stated to converge to 1e-4 relative (far inside the 8/n^2 mesh band)
+    p = staple(angle=0.5, leg=0.4)
+    v, err = quadrature_volume(p.body_segments, 0.0175)
+    assert err / v < 1e-4
+    assert p.volume == v
+    assert capsule_volume(1.0, 0.0175) < v < capsule_volume(1.8, 0.0175)
+
+
+def test_frames_are_orthonormal_and_mitre_consistent():
+    for p in (staple(twist=60), zshape(), barbed_staple(), star(5, layout="spatial")):
+        f = p.frames
+        d = p.segments[:, 1] - p.segments[:, 0]
+        d = d / np.linalg.norm(d, axis=1)[:, None]
+        np.testing.assert_allclose(np.einsum("mi,mi->m", f[:, 0], d), 0, atol=1e-12)
+        np.testing.assert_allclose(np.einsum("mi,mi->m", f[:, 1], d), 0, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(f, axis=2), 1, atol=1e-12)
+
+
+def test_factories_build_nets():
+    assert len(zshape().nets) == 2
+    assert len(barbed_staple().nets) == 3
+    assert len(star(3).nets) == 3
+    assert len(star(4, layout="spatial").nets) > 0
+    b = backbone([[0, 0, 0], [1, 0, 0], [1, 1, 0]], [[0, 1], [1, 2]], [[0, 1, 2]])
+    assert b.net_area == pytest.approx(0.5)
+
+
+def test_pose_batch():
+    p = staple()
+    R = np.stack([np.eye(3), np.diag([-1.0, -1.0, 1.0])])
+    t = np.array([[0, 0, 0], [1, 2, 3.0]])
+    s = p.posed_segments(R, t)
+    assert s.shape == (2, 3, 2, 3)
+    np.testing.assert_allclose(s[0], p.body_segments)
+    np.testing.assert_allclose(s[1], p.body_segments * [-1, -1, 1] + [1, 2, 3])
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e-3, 1e3, 1e6])
+def test_scale_invariance(scale):
+    p = staple(angle=60)
+    q = p.scaled(scale)
+    assert q.volume == pytest.approx(p.volume * scale**3, rel=1e-12)
+    assert q.bounding_radius == pytest.approx(p.bounding_radius * scale, rel=1e-12)
+    assert q.net_area == pytest.approx(p.net_area * scale**2, rel=1e-12)
+
+
+@pytest.mark.parametrize("kwargs", [dict(angle=179.9), dict(leg=1e-3), dict(leg=3.0),
+                                    dict(diameter=1e-4), dict(diameter=0.3), dict(twist=360), dict(twist=180)])
+def test_extreme_staples_have_finite_geometry(kwargs):
+    p = staple(**kwargs)
+    assert np.isfinite(p.volume) and p.volume > 0
+    assert np.isfinite(p.bounding_radius)
