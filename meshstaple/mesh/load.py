@@ -1,0 +1,82 @@
+"""Particles from surface files (STL, OBJ, PLY and the other formats trimesh reads).
+
+File coordinates are taken as config length units, unscaled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from meshstaple.errors import InputError
+from meshstaple.mesh.build import resting_frame
+from meshstaple.particle.particle import CrossSection, Particle
+
+__all__ = ["load_mesh_particle"]
+
+
+def load_mesh_particle(path: str | Path, nets: Sequence = (), reference_length: float | None = None) -> Particle:
+    """Read a closed surface as a particle without backbone.
+
+    Parameters
+    ----------
+    path : str or Path
+        A surface file; the format follows the suffix.
+    nets : sequence of (k, 3) float
+        Catch-net polygons in file coordinates, k >= 3 each.
+    reference_length : float, optional
+        l of Eq. 3 [length]; default the length of the surface lying flat
+        (its x extent in :func:`~meshstaple.mesh.build.resting_frame`).
+
+    Returns
+    -------
+    Particle
+        ``kind="mesh"``, no nodes or edges, the surface as read. Its
+        cross-section is round with diameter the height of the surface lying
+        flat (its least width over the normals of its convex hull): the
+        thickness of a flat part, an upper bound for any other.
+
+    Raises
+    ------
+    InputError
+        Keyed ``particle.file``: the file cannot be read, holds no triangles,
+        or is not a closed, consistently wound, outward-facing surface.
+        Keyed ``particle.nets[k]``: a net is not a list of [x, y, z] points.
+    """
+    path = Path(path)
+    try:
+        mesh = trimesh.load(path, force="mesh")
+    except Exception as exc:  # trimesh's readers raise many types; all mean "unreadable"
+        message = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError("particle.file", f"cannot read {path}: {message}") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise InputError("particle.file", f"{path} holds no triangles; it must be a closed surface")
+    if not mesh.is_watertight:
+        raise InputError("particle.file", f"{path} is not watertight; every edge must join exactly two triangles")
+    if not mesh.is_winding_consistent:
+        raise InputError("particle.file", f"{path} is not consistently wound; neighbouring triangles must agree")
+    if not (mesh.volume > 0 and mesh.is_volume):
+        raise InputError("particle.file", f"{path} encloses volume {mesh.volume:.6g}; the normals must face outward")
+    polys = []
+    for k, net in enumerate(nets):
+        try:
+            poly = np.asarray(net, dtype=np.float64)
+        except (TypeError, ValueError):
+            poly = np.zeros(0)
+        if poly.ndim != 2 or poly.shape[1] != 3:
+            raise InputError(f"particle.nets[{k}]", "must be a list of [x, y, z] points")
+        polys.append(poly)
+    extents = resting_frame(mesh)[1]
+    ref = float(extents[0]) if reference_length is None else reference_length
+    return Particle(
+        nodes=np.zeros((0, 3)),
+        edges=np.zeros((0, 2), dtype=np.int64),
+        cross_section=CrossSection.round(float(extents[2])),
+        nets=tuple(polys),
+        reference_length=ref,
+        kind="mesh",
+        surface=mesh,
+    )
