@@ -37,7 +37,7 @@ from meshstaple.model.excluded_volume import orientation_bases
 from meshstaple.model.montecarlo import Accumulator, Budget, run_chunks
 from meshstaple.particle.particle import Particle
 
-__all__ = ["ThrowBounceTangle", "TBTResult", "net_corners", "ratio"]
+__all__ = ["ThrowBounceTangle", "TBTResult", "net_corners", "ratio", "throw", "engaged", "bounce"]
 
 STREAM = 2
 BOUNCE = {"hemisphere": 0, "reflection_cone": 1}
@@ -107,6 +107,75 @@ def net_corners(particle: Particle) -> tuple[np.ndarray, np.ndarray]:
             corners.append(c - particle.centroid)
             ids.append(k)
     return np.ascontiguousarray(np.array(corners).reshape(-1, 3)), np.array(ids, dtype=np.int64)
+
+
+def _posed(particle: Particle, rotation: np.ndarray, position: np.ndarray):
+    R = np.asarray(rotation, dtype=np.float64)
+    x = np.asarray(position, dtype=np.float64)
+    segs = np.ascontiguousarray(particle.body_segments @ R.T + x)
+    tris = np.ascontiguousarray(particle.body_net_triangles @ R.T + x)
+    return segs, tris
+
+
+def throw(particle: Particle, rotation: np.ndarray, position: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Throw stage (Eq. 5) for one placement: distance to contact per direction.
+
+    Parameters
+    ----------
+    particle : Particle
+        Both particles of the pair; particle 1 sits at the origin of its body frame.
+    rotation : (3, 3) float
+        Orientation of particle 2 in particle 1's frame.
+    position : (3,) float
+        Reference point of particle 2 [length].
+    directions : (K, 3) float
+        Unit translation directions of particle 2.
+
+    Returns
+    -------
+    (K,) float
+        Translation to first contact [length]; inf where particle 2 misses,
+        so ``isfinite`` marks the directions of Omega_v.
+    """
+    R = np.asarray(rotation, dtype=np.float64)
+    rot2 = np.ascontiguousarray(particle.body_segments @ R.T)
+    dirs = np.ascontiguousarray(np.asarray(directions, dtype=np.float64).reshape(-1, 3))
+    return kt.throw_distances(particle.body_segments, rot2, np.asarray(position, dtype=np.float64), dirs,
+                              float(particle.cross_section.a))
+
+
+def engaged(particle: Particle, rotation: np.ndarray, position: np.ndarray) -> bool:
+    """Engagement test (Sec. 3, Eq. 6) of a posed pair.
+
+    True when a branch of particle 2 crosses a net of particle 1 and a branch
+    of particle 1 crosses a net of particle 2.
+    """
+    segs2, tris2 = _posed(particle, rotation, position)
+    return bool(kt.engaged_at(particle.body_segments, particle.body_net_triangles, segs2, tris2))
+
+
+def bounce(particle: Particle, rotation: np.ndarray, position: np.ndarray, directions: np.ndarray,
+           trap: str = "blocked") -> np.ndarray:
+    """Bounce stage (Eq. 7): which bounce directions trap an engaged pair.
+
+    Parameters
+    ----------
+    directions : (B, 3) float
+        Bounce directions of particle 2 (Omega_b is the caller's choice).
+    trap : {"blocked", "corner"}
+        See :class:`ThrowBounceTangle`.
+
+    Returns
+    -------
+    (B,) bool
+        All False if the pair is not engaged.
+    """
+    segs2, tris2 = _posed(particle, rotation, position)
+    corners, corner_net = net_corners(particle)
+    dirs = np.ascontiguousarray(np.asarray(directions, dtype=np.float64).reshape(-1, 3))
+    return kt.traps_at(particle.body_segments, particle.body_net_triangles, particle.net_ids, corners, corner_net,
+                       segs2, tris2, dirs, float(particle.cross_section.a), TRAP[trap],
+                       1e-9 * particle.bounding_radius)
 
 
 @dataclass(frozen=True)

@@ -35,9 +35,9 @@ def transport_frames(nodes: np.ndarray, edges: np.ndarray) -> np.ndarray:
 
     Frames are propagated breadth-first from edge 0. Across a node joining an
     edge arriving along ``d_in`` to one leaving along ``d_out``, the frame is
-    mirrored in the plane normal to ``d_out - d_in`` (the mitre plane), which
-    maps ``d_in`` to ``d_out``: mirrored rectangles meet exactly on that plane.
-    Zero-length edges inherit their parent's frame.
+    mirrored in the bisecting (mitre) plane, normal to ``d_in + d_out``, which
+    maps the first edge onto the second: mirrored rectangles meet exactly on
+    that plane. Zero-length edges inherit their parent's frame.
     """
     m = len(edges)
     frames = np.zeros((m, 2, 3))
@@ -78,7 +78,7 @@ def transport_frames(nodes: np.ndarray, edges: np.ndarray) -> np.ndarray:
 
 
 def _mirror(frame: np.ndarray, d_in: np.ndarray, d_out: np.ndarray) -> np.ndarray:
-    n = d_out - d_in
+    n = d_out + d_in
     norm = np.linalg.norm(n)
     if norm < 1e-12:
         return frame.copy()
@@ -88,6 +88,9 @@ def _mirror(frame: np.ndarray, d_in: np.ndarray, d_out: np.ndarray) -> np.ndarra
 
 def _orthonormalise(frame: np.ndarray, d: np.ndarray) -> np.ndarray:
     u = frame[0] - d * (frame[0] @ d)
+    if np.linalg.norm(u) < 1e-9:
+        # inherited across a zero-length edge with u along the new edge
+        u = np.cross(frame[1], d) if np.linalg.norm(np.cross(frame[1], d)) > 1e-9 else any_perpendicular(d)
     u /= np.linalg.norm(u)
     v = np.cross(d, u)
     if v @ frame[1] < 0:

@@ -165,14 +165,14 @@ class Particle:
     def segments(self) -> np.ndarray:
         """(m, 2, 3) float: backbone segments in design coordinates.
 
-        A backbone without edges (a sphere) has one zero-length segment per
-        node, so that every engine sees capsules.
+        Nodes on no edge (a sphere is one node) appear as zero-length
+        segments, so that every engine sees the same balls as the mesh.
         """
-        if len(self.edges):
-            return self.nodes[self.edges]
         if self.surface is not None:
             return np.zeros((0, 2, 3))
-        return np.repeat(self.nodes[:, None], 2, axis=1)
+        isolated = np.setdiff1d(np.arange(len(self.nodes)), self.edges.ravel())
+        pairs = np.concatenate([self.edges, np.repeat(isolated[:, None], 2, axis=1)])
+        return self.nodes[pairs]
 
     @cached_property
     def segment_lengths(self) -> np.ndarray:

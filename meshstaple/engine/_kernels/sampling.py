@@ -75,7 +75,7 @@ def _yaw_base(yaw, base, out):
         out[2, j] = base[2, j]
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def relative_rotation(mode, u1, u2, u3, bases, out, tmp1, tmp2):
     """Orientation of particle 2 in particle 1's body frame.
 

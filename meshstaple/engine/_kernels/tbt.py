@@ -23,12 +23,12 @@ from meshstaple.engine._kernels.sampling import haar_rotation, relative_rotation
 INF = np.inf
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _dot(a0, a1, a2, b0, b1, b2):
     return a0 * b0 + a1 * b1 + a2 * b2
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _quadratic_interval(a, b, c):
     """Interval where a s^2 + 2 b s + c <= 0 (a > 0), or (inf, -inf) if empty."""
     disc = b * b - a * c
@@ -44,7 +44,7 @@ def _quadratic_interval(a, b, c):
     return min(r1, r2), max(r1, r2)
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _line_capsule(dx, dy, dz, ax, ay, az, bx, by, bz, rho):
     """Interval of s with |s d - X| <= rho for some X on segment [a, b] (|d| = 1)."""
     lo = INF
@@ -103,7 +103,7 @@ def _line_capsule(dx, dy, dz, ax, ay, az, bx, by, bz, rho):
     return lo, hi
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _clip(lo, hi, k, c):
     """Intersect [lo, hi] with {s: k s + c >= 0}."""
     if k > 0.0:
@@ -115,7 +115,7 @@ def _clip(lo, hi, k, c):
     return lo, hi
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def pair_interval(p0, p1, q0, q1, ux, uy, uz, rho):
     """Interval of s >= -inf where dist([p0, p1], [q0, q1] + s u) <= rho.
 
@@ -188,7 +188,7 @@ def pair_interval(p0, p1, q0, q1, ux, uy, uz, rho):
     return lo, hi
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def crossing_interval(p0, p1, ux, uy, uz, tri):
     """Interval of s where segment [p0, p1] + s u crosses triangle ``tri`` (3, 3).
 
@@ -250,7 +250,7 @@ def crossing_interval(p0, p1, ux, uy, uz, tri):
     return lo, hi
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def crossing_point(p0, p1, tri, out):
     """Point where static segment [p0, p1] meets the plane of ``tri`` (assumes it crosses)."""
     e1x = tri[1, 0] - tri[0, 0]
@@ -276,7 +276,7 @@ BLOCK = 64
 COLUMNS = 4  # accepted, hit fraction, engaged fraction, trapped fraction
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _first_contact(segs1, rot2, x, ux, uy, uz, rho, qa, qb):
     """Distance to first contact along u and the pair that makes it (inf, -1, -1 on a miss)."""
     best = INF
@@ -298,7 +298,7 @@ def _first_contact(segs1, rot2, x, ux, uy, uz, rho, qa, qb):
     return best, bk, bl
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _overlaps(segs1, rot2, x, rho, qa, qb):
     rho2 = rho * rho
     for l in range(rot2.shape[0]):
@@ -311,7 +311,7 @@ def _overlaps(segs1, rot2, x, rho, qa, qb):
     return False
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _translate(src, x, out):
     for a in range(src.shape[0]):
         for b in range(src.shape[1]):
@@ -319,7 +319,7 @@ def _translate(src, x, out):
                 out[a, b, i] = src[a, b, i] + x[i]
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _engaged(segs1, tris1, segs2c, tris2c, ux, uy, uz):
     """Reciprocal catch-net test (Sec. 3): (i) a branch of 2 crosses a net of 1
     and (ii) a branch of 1 crosses a net of 2. Returns (engaged, segment of 2,
@@ -345,7 +345,7 @@ def _engaged(segs1, tris1, segs2c, tris2c, ux, uy, uz):
     return False, fl, ft
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _coverage_end(los, his, count, eps):
     """End of the union of intervals that covers s = 0 (0 if none does)."""
     cur = -INF
@@ -364,7 +364,7 @@ def _coverage_end(los, his, count, eps):
     return cur
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _blocked(segs1, tris1, segs2c, tris2c, bx, by, bz, rho, eps, qa, qb, los, his):
     """Trap test 'blocked': moving along b, particle 2 meets particle 1 again
     before the reciprocal engagement is lost."""
@@ -398,7 +398,7 @@ def _blocked(segs1, tris1, segs2c, tris2c, bx, by, bz, rho, eps, qa, qb, los, hi
     return recontact < escape
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _toward_corner(segs2c, l, tris1, t, tri_net1, corners1, corner_net1, bx, by, bz, point):
     """Trap test 'corner': moving along b, the point where branch l of particle 2
     crosses net triangle t of particle 1 moves toward the nearest enclosed
@@ -428,7 +428,7 @@ def _toward_corner(segs2c, l, tris1, t, tri_net1, corners1, corner_net1, bx, by,
     return _dot(vx, vy, vz, cx - point[0], cy - point[1], cz - point[2]) > 0.0
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _bounce_direction(key, c, nx, ny, nz, ux, uy, uz, bounce_mode, cone_cos):
     """A uniform direction of the bounce sector Omega_b (see docs/model.md)."""
     if bounce_mode == 0:
@@ -581,4 +581,45 @@ def tbt_samples(segs1, tris1, tri_net1, corners1, corner_net1, segs2, tris2, rho
             out[i, 1] = hits / K
             out[i, 2] = engaged / K
             out[i, 3] = trapped / K
+    return out
+
+
+@nb.njit(cache=True)
+def throw_distances(segs1, rot2, x, dirs, rho):
+    """Distance to first contact along each direction (inf on a miss), (K,) float."""
+    out = np.empty(dirs.shape[0])
+    qa = np.empty(3)
+    qb = np.empty(3)
+    for j in range(dirs.shape[0]):
+        s, k, _ = _first_contact(segs1, rot2, x, dirs[j, 0], dirs[j, 1], dirs[j, 2], rho, qa, qb)
+        out[j] = s if k >= 0 else INF
+    return out
+
+
+@nb.njit(cache=True)
+def engaged_at(segs1, tris1, segs2c, tris2c):
+    """Reciprocal engagement of a posed pair (particle 2 already in place)."""
+    ok, _, _ = _engaged(segs1, tris1, segs2c, tris2c, 0.0, 0.0, 1.0)
+    return ok
+
+
+@nb.njit(cache=True)
+def traps_at(segs1, tris1, tri_net1, corners1, corner_net1, segs2c, tris2c, bounce_dirs, rho, trap_mode, eps):
+    """Trap test of each bounce direction from an engaged contact, (B,) bool."""
+    out = np.zeros(bounce_dirs.shape[0], dtype=np.bool_)
+    qa = np.empty(3)
+    qb = np.empty(3)
+    point = np.empty(3)
+    nint = max(segs2c.shape[0] * tris1.shape[0], segs1.shape[0] * tris2c.shape[0]) + 1
+    los = np.empty(nint)
+    his = np.empty(nint)
+    ok, fl, ft = _engaged(segs1, tris1, segs2c, tris2c, 0.0, 0.0, 1.0)
+    if not ok:
+        return out
+    for j in range(bounce_dirs.shape[0]):
+        bx, by, bz = bounce_dirs[j, 0], bounce_dirs[j, 1], bounce_dirs[j, 2]
+        if trap_mode == 0:
+            out[j] = _blocked(segs1, tris1, segs2c, tris2c, bx, by, bz, rho, eps, qa, qb, los, his)
+        else:
+            out[j] = _toward_corner(segs2c, fl, tris1, ft, tri_net1, corners1, corner_net1, bx, by, bz, point)
     return out

@@ -34,7 +34,7 @@ def _rotate_segments(segs, R, out):
 BLOCK = 512
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _chains_overlap(segs1, mid1, half1, rot2, x, rho, work_a, work_b):
     """True if chain 1 and chain 2 (rotated, translated by x) come closer than rho.
 
@@ -134,7 +134,7 @@ def _perp(a, out):
         out[i] /= n
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _sample_capsule(p, d, length, rho, u1, u2, u3, u4, out):
     """Uniform point in the capsule of axis p + t d (unit d), t in [0, length].
 
@@ -162,7 +162,7 @@ def _sample_capsule(p, d, length, rho, u1, u2, u3, u4, out):
     out[2] = p[2] + end * d[2] + rr * uz
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True)
 def _sample_piece(v0, a, b, rho, u1, u2, u3, u4, u5, out):
     """Uniform point in (parallelogram v0 + [0,1] a + [0,1] b) (+) Ball(rho).
 

@@ -1,0 +1,143 @@
+"""The throw-bounce-tangle model (Eqs. 4-9): stage checks against known answers,
+estimator consistency, and the paper's trends at moderate samples.
+
+Monte Carlo assertions use fixed seeds and state their tolerance in standard
+errors.
+"""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+from meshstaple.engine._kernels import tbt as kt
+from meshstaple.engine._kernels.sampling import chunk_key
+from meshstaple.model.montecarlo import Budget
+from meshstaple.model.tbt import ThrowBounceTangle, bounce, engaged, throw
+from meshstaple.particle import sphere, staple
+
+Z = 3.0
+LINKED_R = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
+LINKED_T = np.array([0.4, 0.0, 0.0])
+ONE_NET_R = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+ONE_NET_T = np.array([0.4, 0.25, 0.0])
+
+
+def budget(n, chunk=4096):
+    return Budget(samples=n, chunk=chunk)
+
+
+@pytest.mark.parametrize("distance", [1.5, 3.0])
+@pytest.mark.parametrize("directions", [1, 16])
+def test_sphere_visibility_is_the_cone_solid_angle(distance, directions):
+    # two unit spheres: R = (d1 + d2) / 2 = 1, Omega = 2 pi (1 - sqrt(1 - (R/r)^2))
+    exact = 0.5 * (1.0 - math.sqrt(1.0 - (1.0 / distance) ** 2))
+    res = ThrowBounceTangle(directions=directions).run(sphere(1.0), distance, seed=3, budget=budget(100000),
+                                                       outputs=("p_v",))
+    assert abs(res.probabilities["p_v"].z(exact)) < Z
+    assert res.rejection_rate == 0.0
+
+
+def test_throw_stage_known_distance():
+    p = sphere(1.0)
+    d = throw(p, np.eye(3), [3.0, 0, 0], [[-1, 0, 0], [1, 0, 0], [-0.8, 0.6, 0]])
+    assert d[0] == pytest.approx(2.0, rel=1e-12)
+    assert d[1] == math.inf
+    # grazing: the line from (3, 0, 0) along (-0.8, 0.6) passes at 1.8 from the origin
+    assert d[2] == math.inf
+
+
+@pytest.mark.parametrize("kwargs", [dict(angle=180), dict(angle=0, leg=0.4), dict(angle=0, leg=0.5)])
+def test_rods_never_engage(kwargs):
+    p = staple(**kwargs)
+    res = ThrowBounceTangle().run(p, 0.4, seed=1, budget=budget(40000))
+    assert res.probabilities["p_v"].value > 0.1
+    assert res.probabilities["p_e"].value == 0.0 and res.probabilities["p_t"].value == 0.0
+
+
+def test_hand_built_interlock_is_engaged():
+    p = staple()
+    assert engaged(p, LINKED_R, LINKED_T)
+    assert not engaged(p, ONE_NET_R, ONE_NET_T)
+    assert not engaged(p, LINKED_R, LINKED_T + [0, 0, 2.0])
+
+
+def test_hand_built_bounces():
+    p = staple()
+    dirs = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+    traps = bounce(p, LINKED_R, LINKED_T, dirs, trap="blocked")
+    # into leg 1, into crown 1, sliding along its crown until its leg hits crown 1: trapped;
+    # out through the open side of net 1: free
+    assert traps.tolist() == [True, True, True, False]
+    assert not bounce(p, ONE_NET_R, ONE_NET_T, dirs).any()
+
+
+def test_stages_run_only_when_needed():
+    p = staple()
+    segs, tris = p.body_segments, p.body_net_triangles
+    corners = np.zeros((0, 3))
+    ids = np.zeros(0, dtype=np.int64)
+    args = (corners, ids, segs, tris, 0.035, 0.38, chunk_key(1, 0), 5000, 0, np.eye(3)[None].copy(),
+            np.array([[0.0, 0.0, 1.0]]))
+    only_throw = kt.tbt_samples(segs, tris, p.net_ids, *args, False, False, 0, 0.5, 0, 1e-9)
+    assert only_throw[:, 1].sum() > 0 and only_throw[:, 2].sum() == 0 and only_throw[:, 3].sum() == 0
+    full = kt.tbt_samples(segs, tris, p.net_ids, *args, True, True, 0, 0.5, 0, 1e-9)
+    np.testing.assert_array_equal(full[:, :2], only_throw[:, :2])
+    assert (full[:, 3] <= full[:, 2]).all() and (full[:, 2] <= full[:, 1]).all()
+
+
+def test_one_and_many_directions_agree():
+    p = staple(angle=60)
+    one = ThrowBounceTangle(directions=1).run(p, 0.37, seed=1, budget=budget(120000)).probabilities
+    many = ThrowBounceTangle(directions=8).run(p, 0.37, seed=2, budget=budget(30000)).probabilities
+    for key in ("p_v", "p_e", "p_et", "p_t"):
+        assert abs(one[key].value - many[key].value) < Z * math.hypot(one[key].stderr, many[key].stderr), key
+
+
+def test_standard_errors_match_the_spread_over_seeds():
+    p = staple(angle=60)
+    runs = [ThrowBounceTangle().run(p, 0.37, seed=s, budget=budget(8192)).probabilities for s in range(24)]
+    for key in ("p_v", "p_e", "p_et", "p_t"):
+        values = np.array([r[key].value for r in runs])
+        reported = np.mean([r[key].stderr for r in runs])
+        # the sample std of 24 runs has a relative error of ~15%: 3 sigma is [0.55, 1.45]
+        assert 0.55 < values.std(ddof=1) / reported < 1.45, key
+
+
+def test_same_seed_same_numbers_whatever_the_threads():
+    p = staple(angle=45)
+    threads = numba.get_num_threads()
+    out = []
+    try:
+        for n in (1, threads):
+            numba.set_num_threads(n)
+            out.append(ThrowBounceTangle().run(p, 0.36, seed=5, budget=budget(9000)).probabilities)
+    finally:
+        numba.set_num_threads(threads)
+    assert out[0] == out[1]
+
+
+def test_pancaked_flat_staples_cannot_engage():
+    # beta = 0 and 180: every branch lies in a horizontal plane, parallel to every net
+    for twist in (0.0, 180.0):
+        p = staple(angle=60, twist=twist)
+        res = ThrowBounceTangle(orientation="pancake").run(p, 0.37, seed=1, budget=budget(30000))
+        assert res.probabilities["p_e"].value == 0.0
+
+
+def test_target_rse_holds_for_each_output():
+    p = staple(angle=60)
+    res = ThrowBounceTangle().run(p, 0.37, seed=1, budget=Budget(target_rse=0.02, chunk=2048),
+                                  outputs=("p_v", "p_t"))
+    assert res.stats.stop == "target_rse"
+    assert all(e.rse <= 0.02 for e in res.probabilities.values())
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_scale_invariance(scale):
+    p = staple(angle=60)
+    a = ThrowBounceTangle().run(p, 0.37, seed=2, budget=budget(6000)).probabilities
+    b = ThrowBounceTangle().run(p.scaled(scale), 0.37 * scale, seed=2, budget=budget(6000)).probabilities
+    for key in a:
+        assert b[key].value == pytest.approx(a[key].value, rel=1e-9, abs=1e-12), key
