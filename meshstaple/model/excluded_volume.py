@@ -155,6 +155,7 @@ class ExcludedVolume:
         seed: int = 1,
         budget: Budget = Budget(),
         progress=None,
+        observer=None,
     ) -> ExcludedVolumeResult:
         """Estimate V_ex of particle 1 and particle 2 (default: a copy of 1).
 
@@ -167,6 +168,8 @@ class ExcludedVolume:
             Sample count, target relative standard error, time budget.
         progress : callable, optional
             Called as progress(samples, rse) after each chunk.
+        observer : callable, optional
+            Called as observer(Estimate, seconds) after each chunk.
 
         Returns
         -------
@@ -221,10 +224,13 @@ class ExcludedVolume:
             m = acc.mean[0]
             return math.sqrt(max(acc.covariance_of_mean[0, 0], 0.0)) / abs(m) if m != 0 else math.inf
 
-        acc, stats = run_chunks(kernel, 1, seed, budget, rse=rse, stream=STREAM, progress=progress)
-        value = scale * float(acc.mean[0])
-        se = scale * math.sqrt(max(float(acc.covariance_of_mean[0, 0]), 0.0))
-        return ExcludedVolumeResult(Estimate(value, se, acc.n), stats, estimator, backend, float(radius))
+        def estimate(acc):
+            se = scale * math.sqrt(max(float(acc.covariance_of_mean[0, 0]), 0.0))
+            return Estimate(scale * float(acc.mean[0]), se, acc.n)
+
+        watch = (lambda acc, t: observer(estimate(acc), t)) if observer is not None else None
+        acc, stats = run_chunks(kernel, 1, seed, budget, rse=rse, stream=STREAM, progress=progress, observer=watch)
+        return ExcludedVolumeResult(estimate(acc), stats, estimator, backend, float(radius))
 
 
 def _ball_points(u1, u2, u3, radius):

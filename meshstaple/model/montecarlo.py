@@ -83,6 +83,7 @@ def run_chunks(
     rse: Callable[[Accumulator], float] | None = None,
     stream: int = 0,
     progress: Callable[[int, float], None] | None = None,
+    observer: Callable[[Accumulator, float], None] | None = None,
 ) -> tuple[Accumulator, RunStats]:
     """Run ``kernel(key, n) -> (n, width)`` over chunks until a stopping rule holds.
 
@@ -101,6 +102,9 @@ def run_chunks(
         Separates the random streams of different stages of one run.
     progress : callable, optional
         Called after each chunk with (samples done, current rse).
+    observer : callable, optional
+        Called after each chunk with (accumulator, seconds elapsed), to trace
+        the estimate against run time.
     """
     acc = Accumulator(width)
     t0 = time.perf_counter()
@@ -119,6 +123,8 @@ def run_chunks(
         current = rse(acc) if rse is not None else math.nan
         if progress is not None:
             progress(acc.n, current)
+        if observer is not None:
+            observer(acc, time.perf_counter() - t0)
         if budget.target_rse is not None and chunk >= MIN_CHUNKS_FOR_TARGET and current <= budget.target_rse:
             stop, target_met = "target_rse", True
             break

@@ -37,7 +37,7 @@ from meshstaple.model.excluded_volume import orientation_bases
 from meshstaple.model.montecarlo import Accumulator, Budget, run_chunks
 from meshstaple.particle.particle import Particle
 
-__all__ = ["ThrowBounceTangle", "TBTResult", "net_corners", "ratio", "throw", "engaged", "bounce"]
+__all__ = ["ThrowBounceTangle", "TBTResult", "net_corners", "ratio", "overlapping", "throw", "engaged", "bounce"]
 
 STREAM = 2
 BOUNCE = {"hemisphere": 0, "reflection_cone": 1}
@@ -115,6 +115,12 @@ def _posed(particle: Particle, rotation: np.ndarray, position: np.ndarray):
     segs = np.ascontiguousarray(particle.body_segments @ R.T + x)
     tris = np.ascontiguousarray(particle.body_net_triangles @ R.T + x)
     return segs, tris
+
+
+def overlapping(particle: Particle, rotation: np.ndarray, position: np.ndarray) -> bool:
+    """Placement test: does particle 2 at this pose overlap particle 1?"""
+    segs2, _ = _posed(particle, rotation, position)
+    return bool(kt.chains_overlap(particle.body_segments, segs2, float(particle.cross_section.a)))
 
 
 def throw(particle: Particle, rotation: np.ndarray, position: np.ndarray, directions: np.ndarray) -> np.ndarray:

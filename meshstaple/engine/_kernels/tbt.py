@@ -597,6 +597,12 @@ def throw_distances(segs1, rot2, x, dirs, rho):
 
 
 @nb.njit(cache=True)
+def chains_overlap(segs1, segs2, rho):
+    """Whether two posed capsule chains overlap."""
+    return _overlaps(segs1, segs2, np.zeros(3), rho, np.empty(3), np.empty(3))
+
+
+@nb.njit(cache=True)
 def engaged_at(segs1, tris1, segs2c, tris2c):
     """Reciprocal engagement of a posed pair (particle 2 already in place)."""
     ok, _, _ = _engaged(segs1, tris1, segs2c, tris2c, 0.0, 0.0, 1.0)

@@ -1,0 +1,146 @@
+"""Error against run time: the convergence report of ``meshstaple convergence``.
+
+For each estimator, backend and mesh resolution that applies to a design, the
+excluded volume is traced chunk by chunk: estimate and standard error against
+wall time. Derived outputs (phi, pf, r_ex, Eqs. 2-4) are exact transforms of
+V_ex and share its relative error. Where the design has a closed form (a
+single straight rod: Onsager's isotropic value) |estimate - exact| is shown;
+otherwise the most precise capsule-backend curve is the reference, and a
+mesh curve's distance to it shows the mesh bias.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from meshstaple.config import Config, build_particle
+from meshstaple.errors import InputError
+from meshstaple.model.excluded_volume import ExcludedVolume
+from meshstaple.model.montecarlo import Budget
+from meshstaple.particle.particle import Particle
+
+__all__ = ["Curve", "ConvergenceReport", "convergence_report", "exact_v_ex"]
+
+
+@dataclass
+class Curve:
+    """One traced run: (seconds, value, stderr, samples) after each chunk."""
+
+    estimator: str
+    backend: str
+    segments: int | None
+    times: list = field(default_factory=list)
+    values: list = field(default_factory=list)
+    stderrs: list = field(default_factory=list)
+    samples: list = field(default_factory=list)
+
+    @property
+    def label(self) -> str:
+        mesh = f", n={self.segments}" if self.backend == "mesh" else ""
+        return f"{self.estimator}/{self.backend}{mesh}"
+
+
+@dataclass
+class ConvergenceReport:
+    """Curves of V_ex against wall time, with an exact or reference value."""
+
+    design: str
+    curves: list
+    exact: float | None
+    reference: float | None
+    reference_label: str
+
+    def table(self) -> str:
+        target = self.exact if self.exact is not None else self.reference
+        name = "exact" if self.exact is not None else f"ref ({self.reference_label})"
+        lines = [f"convergence of v_ex for {self.design}; |err| against {name} = {target:.8g}",
+                 f"{'curve':<24} {'wall s':>8} {'samples':>10} {'v_ex':>12} {'stderr':>10} {'rse':>9} "
+                 f"{'|err|':>10} {'FOM':>10}"]
+        for c in self.curves:
+            if not c.times:
+                continue
+            t, v, s, n = c.times[-1], c.values[-1], c.stderrs[-1], c.samples[-1]
+            rse = s / v if v else math.inf
+            fom = 1.0 / (rse * rse * t) if rse > 0 and t > 0 else math.inf
+            lines.append(f"{c.label:<24} {t:>8.2f} {n:>10} {v:>12.6g} {s:>10.2g} {rse:>9.2e} "
+                         f"{abs(v - target):>10.2g} {fom:>10.3g}")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return {
+            "design": self.design,
+            "exact": self.exact,
+            "reference": self.reference,
+            "reference_label": self.reference_label,
+            "curves": [
+                {"estimator": c.estimator, "backend": c.backend, "segments": c.segments, "wall_s": c.times,
+                 "value": c.values, "stderr": c.stderrs, "samples": c.samples}
+                for c in self.curves
+            ],
+        }
+
+
+def exact_v_ex(particle: Particle, orientation: str) -> float | None:
+    """Closed-form isotropic V_ex where one exists (a single straight segment)."""
+    if orientation != "isotropic" or not particle.is_round or len(particle.segments) != 1:
+        return None
+    length = float(particle.segment_lengths[0])
+    d = particle.cross_section.a
+    return 4 * math.pi / 3 * d**3 + 2 * math.pi * d * d * length + math.pi / 2 * d * length * length
+
+
+def convergence_report(
+    config: Config,
+    estimators: list[str] = ("union", "plain"),
+    backends: list[str] = ("capsule",),
+    segments: list[int] = (16, 32, 64),
+    budget: float = 20.0,
+) -> ConvergenceReport:
+    """Trace V_ex against wall time for each applicable combination.
+
+    Parameters
+    ----------
+    config : Config
+    estimators : list of {"union", "plain"}
+    backends : list of {"capsule", "mesh"}
+    segments : list of int
+        Mesh resolutions (mesh backend only).
+    budget : float
+        Seconds per curve [s].
+    """
+    if not (budget > 0):
+        raise InputError("--budget", f"must be a positive number of seconds, got {budget}")
+    particle = build_particle(config.particle, config.base_dir)
+    model, sampling = config.model, config.sampling
+    combos = []
+    for backend in backends:
+        if backend == "capsule" and not particle.is_round:
+            continue
+        for est in estimators:
+            if est == "union" and backend != "capsule":
+                continue
+            for n in (segments if backend == "mesh" else [None]):
+                combos.append((est, backend, n))
+    if not combos:
+        raise InputError("--backends", "no estimator and backend combination applies to this particle")
+    curves = []
+    for est, backend, n in combos:
+        curve = Curve(est, backend, n)
+
+        def observe(e, t, c=curve):
+            c.times.append(t)
+            c.values.append(e.value)
+            c.stderrs.append(e.stderr)
+            c.samples.append(e.n_samples)
+
+        ev = ExcludedVolume(estimator=est, orientation=model.orientation, pancake_rule=model.pancake_rule,
+                            sampling_radius=model.sampling_radius, backend=backend, segments=n or 32)
+        ev.run(particle, seed=sampling.seed, budget=Budget(samples=sampling.samples, chunk=min(sampling.chunk, 8192)))
+        ev.run(particle, seed=sampling.seed, budget=Budget(target_rse=1e-12, time_budget=budget,
+                                                           chunk=min(sampling.chunk, 8192)), observer=observe)
+        curves.append(curve)
+    exact = exact_v_ex(particle, model.orientation)
+    capsule = [c for c in curves if c.backend == "capsule" and c.values]
+    best = min(capsule or curves, key=lambda c: c.stderrs[-1])
+    return ConvergenceReport(config.name, curves, exact, best.values[-1], best.label)
