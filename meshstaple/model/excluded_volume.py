@@ -216,7 +216,7 @@ class ExcludedVolume:
                 R = ks.rotations(key, n, kv.PLAIN_DIMS, 0, mode, bases)
                 u = ks.uniforms(key, n, kv.PLAIN_DIMS)
                 x = _ball_points(u[:, 3], u[:, 4], u[:, 5], radius)
-                return engine.overlap(p1, p2, R, x).overlap.astype(np.float64)
+                return engine.overlap(p1, p2, R, x, with_distance=False).overlap.astype(np.float64)
 
             scale = 4.0 / 3.0 * math.pi * radius**3
 
