@@ -73,6 +73,13 @@ def _staple_legs(crown: float, leg: float, angle: float, twist: float, opposite:
     return a, b, a + leg * left, b + leg * right
 
 
+def _chain(crown, leg, angle, twist, diameter, section, opposite):
+    """Validated cross-section and crown/leg points of a staple or z-shape."""
+    _positive("particle.crown", crown)
+    _positive("particle.leg", leg)
+    return cross_section(diameter, section), _staple_legs(crown, leg, angle, twist, opposite)
+
+
 def staple(
     crown: float = 1.0,
     leg: float = 0.5,
@@ -113,10 +120,7 @@ def staple(
         Non-positive lengths, angles out of range, or legs that cross
         (untwisted with 2 w cos(theta) > l).
     """
-    _positive("particle.crown", crown)
-    _positive("particle.leg", leg)
-    cs = cross_section(diameter, section)
-    a, b, ta, tb = _staple_legs(crown, leg, angle, twist, opposite=False)
+    cs, (a, b, ta, tb) = _chain(crown, leg, angle, twist, diameter, section, opposite=False)
     if np.isclose(np.sin(np.radians(twist) / 2.0), 0.0) and 2.0 * leg * np.cos(np.radians(angle)) > crown * (1 + 1e-12):
         raise InputError(
             "particle.leg",
@@ -141,10 +145,7 @@ def zshape(
     -y side. Each leg has its own net: the triangle of the leg, the crown and
     the segment from the leg tip to the far crown end.
     """
-    _positive("particle.crown", crown)
-    _positive("particle.leg", leg)
-    cs = cross_section(diameter, section)
-    a, b, ta, tb = _staple_legs(crown, leg, angle, twist, opposite=True)
+    cs, (a, b, ta, tb) = _chain(crown, leg, angle, twist, diameter, section, opposite=True)
     nodes = np.array([ta, a, b, tb])
     edges = np.array([[0, 1], [1, 2], [2, 3]])
     nets = (np.array([a, b, tb]), np.array([b, a, ta]))
