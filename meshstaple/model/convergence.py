@@ -51,20 +51,39 @@ class ConvergenceReport:
     reference: float | None
     reference_label: str
 
+    def mesh_bias(self, curve: Curve) -> float | None:
+        """Mesh minus capsule plain estimate at the same sample count.
+
+        Both curves use the same seed and chunks, so their first samples are
+        the same placements (common random numbers): the difference isolates
+        the mesh's geometric bias from sampling noise.
+        """
+        plain = next((c for c in self.curves if c.estimator == "plain" and c.backend == "capsule"), None)
+        if curve.backend != "mesh" or plain is None:
+            return None
+        common = sorted(set(curve.samples) & set(plain.samples))
+        if not common:
+            return None
+        n = common[-1]
+        return curve.values[curve.samples.index(n)] - plain.values[plain.samples.index(n)]
+
     def table(self) -> str:
         target = self.exact if self.exact is not None else self.reference
         name = "exact" if self.exact is not None else f"ref ({self.reference_label})"
         lines = [f"convergence of v_ex for {self.design}; |err| against {name} = {target:.8g}",
                  f"{'curve':<24} {'wall s':>8} {'samples':>10} {'v_ex':>12} {'stderr':>10} {'rse':>9} "
-                 f"{'|err|':>10} {'FOM':>10}"]
+                 f"{'|err|':>10} {'FOM':>10} {'mesh bias':>10}"]
         for c in self.curves:
             if not c.times:
                 continue
             t, v, s, n = c.times[-1], c.values[-1], c.stderrs[-1], c.samples[-1]
             rse = s / v if v else math.inf
             fom = 1.0 / (rse * rse * t) if rse > 0 and t > 0 else math.inf
+            bias = self.mesh_bias(c)
+            bias_text = "" if bias is None else f"{bias:+.2e}"
             lines.append(f"{c.label:<24} {t:>8.2f} {n:>10} {v:>12.6g} {s:>10.2g} {rse:>9.2e} "
-                         f"{abs(v - target):>10.2g} {fom:>10.3g}")
+                         f"{abs(v - target):>10.2g} {fom:>10.3g} {bias_text:>10}")
+        lines.append("mesh bias: mesh minus capsule plain estimate on the same placements (common random numbers)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
@@ -75,7 +94,7 @@ class ConvergenceReport:
             "reference_label": self.reference_label,
             "curves": [
                 {"estimator": c.estimator, "backend": c.backend, "segments": c.segments, "wall_s": c.times,
-                 "value": c.values, "stderr": c.stderrs, "samples": c.samples}
+                 "value": c.values, "stderr": c.stderrs, "samples": c.samples, "mesh_bias": self.mesh_bias(c)}
                 for c in self.curves
             ],
         }

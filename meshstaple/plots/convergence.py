@@ -20,9 +20,19 @@ def plot_convergence(report, path: str | Path | None = None) -> Figure:
     path : str or Path, optional
         Where to save the figure.
     """
-    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    biases = [(c.segments, report.mesh_bias(c)) for c in report.curves if report.mesh_bias(c) is not None]
+    fig = Figure(figsize=(16.0 if biases else 11.0, 4.2), layout="constrained")
     FigureCanvasAgg(fig)
-    left, right = fig.subplots(1, 2)
+    axes = fig.subplots(1, 3 if biases else 2)
+    left, right = axes[0], axes[1]
+    if biases:
+        n, b = np.array(biases, dtype=float).T
+        axes[2].loglog(n, np.abs(b), "o-", label="|mesh - capsule|, same placements")
+        axes[2].loglog(n, np.abs(b[0]) * (n[0] / n) ** 2, "k--", lw=0.8, label="∝ 1/n²")
+        axes[2].set_xlabel("circular segments n")
+        axes[2].set_ylabel("|V_ex bias| [length^3]")
+        axes[2].set_title("mesh bias (common random numbers)")
+        axes[2].legend(fontsize=7)
     target = report.exact if report.exact is not None else report.reference
     name = "exact" if report.exact is not None else f"reference ({report.reference_label})"
     for c in report.curves:

@@ -1,0 +1,41 @@
+"""The error-against-run-time report, and the mesh backend's convergence to
+the exact capsule geometry."""
+
+import json
+
+from meshstaple.cli import main
+from meshstaple.config import load_config
+from meshstaple.model.convergence import convergence_report
+from tests.test_cli_errors import STANDARD
+
+
+def test_mesh_excluded_volume_converges_to_capsule():
+    cfg = load_config(STANDARD, ["sampling.samples=20000", "sampling.chunk=4096"])
+    report = convergence_report(cfg, estimators=["plain"], backends=["capsule", "mesh"], segments=[8, 16, 32],
+                                budget=0.6)
+    bias = {c.segments: report.mesh_bias(c) for c in report.curves if c.backend == "mesh"}
+    # inscribed polygons shrink the particle: the bias is negative and shrinks as n grows
+    assert bias[8] < bias[16] < bias[32] <= 0
+    assert abs(bias[32]) < 0.25 * abs(bias[8])
+
+
+def test_convergence_cli_writes_table_figure_and_json(tmp_path, capsys):
+    out_png, out_json = tmp_path / "r.png", tmp_path / "r.json"
+    code = main(["convergence", str(STANDARD), "--budget", "0.5", "-o", str(out_png), "--json", str(out_json),
+                 "--set", "sampling.chunk=4096", "--set", "sampling.samples=4096"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "union/capsule" in text and "plain/capsule" in text
+    data = json.loads(out_json.read_text())
+    assert {c["estimator"] for c in data["curves"]} == {"union", "plain"}
+    assert all(len(c["wall_s"]) >= 1 for c in data["curves"])
+    assert out_png.stat().st_size > 10000
+
+
+def test_exact_value_is_used_for_rods(tmp_path):
+    cfg_path = tmp_path / "rod.yaml"
+    cfg_path.write_text("particle:\n  kind: backbone\n  nodes: [[0, 0, 0], [1, 0, 0]]\n  edges: [[0, 1]]\n"
+                        "  diameter: 0.05\nsampling:\n  samples: 4096\n  chunk: 4096\n")
+    report = convergence_report(load_config(cfg_path), estimators=["union"], budget=0.3)
+    assert report.exact is not None
+    assert abs(report.curves[0].values[-1] - report.exact) < 5 * report.curves[0].stderrs[-1]
