@@ -38,4 +38,5 @@ def test_exact_value_is_used_for_rods(tmp_path):
                         "  diameter: 0.05\nsampling:\n  samples: 4096\n  chunk: 4096\n")
     report = convergence_report(load_config(cfg_path), estimators=["union"], budget=0.3)
     assert report.exact is not None
-    assert abs(report.curves[0].values[-1] - report.exact) < 5 * report.curves[0].stderrs[-1]
+    # the union estimator is exact for one segment pair
+    assert abs(report.curves[0].values[-1] - report.exact) <= 1e-12 * report.exact
