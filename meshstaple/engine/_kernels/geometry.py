@@ -367,7 +367,8 @@ def triangle_solid_angle(ax, ay, az, bx, by, bz, cx, cy, cz):
     lb = math.sqrt(bx * bx + by * by + bz * bz)
     lc = math.sqrt(cx * cx + cy * cy + cz * cz)
     num = dot(ax, ay, az, *cross(bx, by, bz, cx, cy, cz))
-    den = la * lb * lc + dot(ax, ay, az, bx, by, bz) * lc + dot(ax, ay, az, cx, cy, cz) * lb + dot(bx, by, bz, cx, cy, cz) * la
+    den = (la * lb * lc + dot(ax, ay, az, bx, by, bz) * lc + dot(ax, ay, az, cx, cy, cz) * lb
+           + dot(bx, by, bz, cx, cy, cz) * la)
     return 2.0 * math.atan2(num, den)
 
 

@@ -9,8 +9,10 @@ overlap iff their centrelines are closer than :math:`\rho = r_1 + r_2`:
 
 ``reach`` is the sum of the two bounding radii of the solids (about each
 reference point): beyond :math:`|t| \ge` ``reach`` nothing can overlap,
-which is the first early-out. Each segment pair is skipped when its
-bounding spheres are ``rho`` apart.
+which is the first early-out. The second needs no rotation: chain 2 lies
+within :math:`\max |x_2|` of t, so t must come within
+:math:`\max|x_2| + \rho` of chain 1 (:func:`near_chain`). Last, each
+segment pair is skipped when its bounding spheres are ``rho`` apart.
 
 Also the two mesh helpers of the fcl backend: winding numbers (is a point
 inside a closed surface?) and the clearance between a backbone and its mesh.
@@ -24,6 +26,8 @@ import numba as nb
 import numpy as np
 
 from meshstaple.engine._kernels.geometry import (
+    dot,
+    point_segment_dist2,
     segment_segment_closest_xyz,
     segment_triangle_dist2,
     triangle_solid_angle,
@@ -89,9 +93,9 @@ def capsule_min_distance(segs1, segs2_body, rot, t):
 
 @nb.njit(cache=True)
 def segment_spheres(segs):
-    """(m, 4) midpoints and half-lengths of (m, 2, 3) segments."""
+    """(m, 5) per segment of (m, 2, 3): midpoint, half-length, and the larger |end point|."""
     m = segs.shape[0]
-    out = np.empty((m, 4))
+    out = np.empty((m, 5))
     for i in range(m):
         ex = segs[i, 1, 0] - segs[i, 0, 0]
         ey = segs[i, 1, 1] - segs[i, 0, 1]
@@ -99,18 +103,34 @@ def segment_spheres(segs):
         for c in range(3):
             out[i, c] = 0.5 * (segs[i, 0, c] + segs[i, 1, c])
         out[i, 3] = 0.5 * math.sqrt(ex * ex + ey * ey + ez * ez)
+        a = segs[i, 0]
+        b = segs[i, 1]
+        out[i, 4] = math.sqrt(max(dot(a[0], a[1], a[2], a[0], a[1], a[2]), dot(b[0], b[1], b[2], b[0], b[1], b[2])))
     return out
 
 
 @nb.njit(cache=True)
-def chains_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho, reach):
-    """Do the capsule chains overlap (centreline distance < rho)?
+def near_chain(segs1, sph2, tx, ty, tz, rho):
+    """Can chain 2 with its reference point at t come closer than rho to chain 1?
 
-    ``sph1``, ``sph2`` are :func:`segment_spheres` of the body segments;
-    ``reach`` the sum of the solids' bounding radii.
+    Chain 2 lies in the ball of radius max|x| (``sph2[:, 4]``) about t, for any
+    rotation, so this is dist(t, chain 1) < max|x| + rho: a test before the
+    rotation is even built.
     """
-    if tx * tx + ty * ty + tz * tz >= reach * reach:
-        return False
+    bound = rho
+    for j in range(sph2.shape[0]):
+        bound = max(bound, sph2[j, 4] + rho)
+    bound *= bound
+    for i in range(segs1.shape[0]):
+        a = segs1[i]
+        if point_segment_dist2(tx, ty, tz, a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2]) < bound:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def pairs_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho):
+    """Is some segment pair closer than rho? Pairs whose bounding spheres are rho apart are skipped."""
     rho2 = rho * rho
     for j in range(segs2.shape[0]):
         q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, segs2[j])
@@ -130,6 +150,21 @@ def chains_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho, reach):
             if d2 < rho2:
                 return True
     return False
+
+
+@nb.njit(cache=True)
+def chains_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho, reach):
+    """Do the capsule chains overlap (centreline distance < rho)?
+
+    ``sph1``, ``sph2`` are :func:`segment_spheres` of the body segments;
+    ``reach`` the sum of the solids' bounding radii. Early-outs: bounding
+    spheres, :func:`near_chain`, then per segment pair.
+    """
+    if tx * tx + ty * ty + tz * tz >= reach * reach:
+        return False
+    if not near_chain(segs1, sph2, tx, ty, tz, rho):
+        return False
+    return pairs_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -163,9 +198,9 @@ def uniform_pose_overlap(segs1, sph1, segs2, sph2, rho, reach, radius, u0, u1, u
     uniform in the ball of ``radius`` from u3..u5
     (:func:`~meshstaple.engine._kernels.rotations.ball_point`)."""
     tx, ty, tz = ball_point(u3, u4, u5, radius)
-    if tx * tx + ty * ty + tz * tz >= reach * reach:
+    if tx * tx + ty * ty + tz * tz >= reach * reach or not near_chain(segs1, sph2, tx, ty, tz, rho):
         return False
-    return chains_overlap(segs1, sph1, segs2, sph2, uniform_rotation(u0, u1, u2), tx, ty, tz, rho, reach)
+    return pairs_overlap(segs1, sph1, segs2, sph2, uniform_rotation(u0, u1, u2), tx, ty, tz, rho)
 
 
 @nb.njit(cache=True, parallel=True)
