@@ -327,7 +327,14 @@ def _ball(r: float, segments: int) -> manifold3d.Manifold:
 
 
 def _union(parts: list[manifold3d.Manifold]) -> manifold3d.Manifold:
+    """Union of solids, without the zero-volume sheets that faces shared
+    exactly between two pieces (mitre planes) can leave behind."""
     solid = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
     if solid.status() != manifold3d.Error.NoError or solid.is_empty():
         raise RuntimeError(f"manifold3d union failed: {solid.status()}")
+    bodies = solid.decompose()
+    if len(bodies) > 1:
+        total = solid.volume()
+        kept = [b for b in bodies if b.volume() > 1e-9 * total]
+        solid = manifold3d.Manifold.compose(kept) if len(kept) > 1 else kept[0]
     return solid
