@@ -5,7 +5,7 @@ Each particle becomes an fcl ``BVHModel`` (OBBRSS) of
 built once per particle and their transforms are set in place for each pose.
 
 fcl has absolute tolerances inside, so every query runs in a unit of length
-``2**round(log2(rho_1 + rho_2))`` (the bounding radii): a power of two, so
+``2**round(log2(R_1 + R_2))`` (R the bounding radii): a power of two, so
 that rescaling is exact and fcl sees the same numbers, up to rounding, for a
 pair at any scale.
 
@@ -41,7 +41,7 @@ meet before s + d(s), with d the exact mesh distance (``fcl.distance``),
 because every point of particle 2 moves by exactly the translation. The
 advance starts where the outer proxies first touch (the exact capsule time
 of impact; a miss there is a miss) and stops when
-:math:`d < \mathrm{tolerance} \times (\rho_1 + \rho_2)` (bounding radii),
+:math:`d < \mathrm{tolerance} \times (R_1 + R_2)` (bounding radii),
 reporting :math:`s + d` (never past the contact) and the contact point and
 normal from the nearest points of that last query. The default relative
 tolerance 1e-7 keeps the normal's rounding error near
@@ -101,7 +101,7 @@ class _Model:
 
     bvh: object
     triangles: np.ndarray  # (f, 3, 3) float
-    reach: float  # largest |vertex| [length]
+    reach: float  # largest |vertex| [unit]
     volume: float
     probe: np.ndarray  # (3,) a vertex, for containment tests
     chain: np.ndarray | None  # (m, 2, 3) backbone, or None
