@@ -16,7 +16,7 @@ def test_get_backend_picks_by_roundness():
     assert get_backend("mesh", round_, round_, segments=8).name == "mesh"
     for engine in (get_backend("capsule", round_, round_), get_backend("mesh", round_, round_, segments=8)):
         assert isinstance(engine, Backend)
-    with pytest.raises(InputError, match="engine.backend"):
+    with pytest.raises(InputError, match="sampling.backend"):
         get_backend("bullet", round_, round_)
     with pytest.raises(InputError, match="round"):
         get_backend("capsule", round_, square)

@@ -250,3 +250,13 @@ def test_resting_frame_of_a_flat_staple():
     extents = resting_frame(build_mesh(particle, 32))[1]
     assert extents[2] == pytest.approx(particle.thickness, rel=1e-9)  # the polygons have a vertex on top
     assert extents[0] == pytest.approx(1.0 + particle.thickness, rel=1e-9)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_mesh_volume_error_is_scale_invariant(scale):
+    # meshes are built at unit size and scaled back: manifold3d's absolute
+    # tolerances must not change the geometry at micro or mega scales
+    p = staple()
+    assert mesh_volume_error(p.scaled(scale), 32) == pytest.approx(mesh_volume_error(p, 32), rel=1e-6)
+    square = staple(section="square")
+    assert build_mesh(square.scaled(scale)).volume == pytest.approx(square.volume * scale**3, rel=1e-9)

@@ -208,7 +208,7 @@ def get_backend(name: str, p1: Particle, p2: Particle, segments: int = 32) -> Ba
         Unknown name, or ``capsule`` for a particle that is not round.
     """
     if name not in BACKENDS:
-        raise InputError("engine.backend", f"{name!r} is not one of {', '.join(BACKENDS)}")
+        raise InputError("sampling.backend", f"{name!r} is not one of {', '.join(BACKENDS)}")
     if name == "auto":
         name = "capsule" if p1.is_round and p2.is_round else "mesh"
     if name == "capsule":

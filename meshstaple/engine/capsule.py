@@ -48,7 +48,7 @@ def capsule_chain(p: Particle) -> tuple[np.ndarray, float]:
         The particle is not round (rectangular section or imported surface).
     """
     if not p.is_round:
-        raise InputError("engine.backend", f"the capsule engine needs round particles; {p.kind!r} is not round "
+        raise InputError("sampling.backend", f"the capsule engine needs round particles; {p.kind!r} is not round "
                                            "(use backend 'mesh' or 'auto')")
     return backbone_segments(p), 0.5 * p.cross_section.a
 

@@ -112,12 +112,15 @@ def build_mesh(particle: Particle, segments: int = 32, mitre_limit: float = 4.0)
         mesh = particle.surface.copy()
         mesh.apply_translation(-particle.centroid)
         return mesh
-    if particle.cross_section.is_round:
-        solid = _round_solid(particle, int(segments))
+    # manifold3d's tolerances are absolute: build at unit size, scale back
+    unit = 2.0 ** np.round(np.log2(particle.bounding_radius))
+    scaled = particle.scaled(1.0 / unit)
+    if scaled.cross_section.is_round:
+        solid = _round_solid(scaled, int(segments))
     else:
-        solid = _union([manifold3d.Manifold.hull_points(p) for p in rectangle_pieces(particle, mitre_limit)])
+        solid = _union([manifold3d.Manifold.hull_points(p) for p in rectangle_pieces(scaled, mitre_limit)])
     out = solid.to_mesh64()
-    vertices = np.asarray(out.vert_properties)[:, :3]
+    vertices = np.asarray(out.vert_properties)[:, :3] * unit
     return trimesh.Trimesh(vertices=vertices, faces=np.asarray(out.tri_verts), process=False)
 
 
