@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 
 from meshstaple.engine._kernels.geometry import segment_segment_dist2
+from meshstaple.engine._kernels.overlap import near_chain, pairs_overlap, segment_spheres
 from meshstaple.engine._kernels.sampling import relative_rotation, uniform, unit_vector
 
 PLAIN_DIMS = 6
@@ -34,69 +35,34 @@ def _rotate_segments(segs, R, out):
 BLOCK = 512
 
 
-@nb.njit(cache=True)
-def _chains_overlap(segs1, mid1, half1, rot2, x, rho, work_a, work_b):
-    """True if chain 1 and chain 2 (rotated, translated by x) come closer than rho.
-
-    Segment pairs whose bounding spheres are farther apart than rho are
-    skipped before the exact distance.
-    """
-    rho2 = rho * rho
-    for l in range(rot2.shape[0]):
-        for i in range(3):
-            work_a[i] = rot2[l, 0, i] + x[i]
-            work_b[i] = rot2[l, 1, i] + x[i]
-        mx = 0.5 * (work_a[0] + work_b[0])
-        my = 0.5 * (work_a[1] + work_b[1])
-        mz = 0.5 * (work_a[2] + work_b[2])
-        hl = 0.5 * math.sqrt((work_b[0] - work_a[0]) ** 2 + (work_b[1] - work_a[1]) ** 2 + (work_b[2] - work_a[2]) ** 2)
-        for k in range(segs1.shape[0]):
-            dx = mx - mid1[k, 0]
-            dy = my - mid1[k, 1]
-            dz = mz - mid1[k, 2]
-            reach = half1[k] + hl + rho
-            if dx * dx + dy * dy + dz * dz > reach * reach:
-                continue
-            if segment_segment_dist2(segs1[k, 0], segs1[k, 1], work_a, work_b) <= rho2:
-                return True
-    return False
-
-
 @nb.njit(cache=True, parallel=True)
 def plain_hits(segs1, segs2, rho, radius, key, n, mode, bases):
     """Eq. (1): overlap indicator of n placements uniform in a ball of ``radius``.
 
-    Returns (n,) uint8 hits, so that the caller sums them in a fixed order.
+    Placements whose reference point is farther from chain 1 than chain 2's
+    reach are decided before their rotation is built
+    (:func:`~meshstaple.engine._kernels.overlap.near_chain`). Returns (n,)
+    uint8 hits, so that the caller sums them in a fixed order.
     """
     hits = np.zeros(n, dtype=np.uint8)
-    m1 = segs1.shape[0]
-    mid1 = np.empty((m1, 3))
-    half1 = np.empty(m1)
-    for k in range(m1):
-        for i in range(3):
-            mid1[k, i] = 0.5 * (segs1[k, 0, i] + segs1[k, 1, i])
-        half1[k] = 0.5 * math.sqrt((segs1[k, 1, 0] - segs1[k, 0, 0]) ** 2 + (segs1[k, 1, 1] - segs1[k, 0, 1]) ** 2
-                                   + (segs1[k, 1, 2] - segs1[k, 0, 2]) ** 2)
+    sph1 = segment_spheres(segs1)
+    sph2 = segment_spheres(segs2)
     nblocks = (n + BLOCK - 1) // BLOCK
     for blk in nb.prange(nblocks):
         R = np.empty((3, 3))
         t1 = np.empty((3, 3))
         t2 = np.empty((3, 3))
-        x = np.empty(3)
-        rot2 = np.empty(segs2.shape)
-        wa = np.empty(3)
-        wb = np.empty(3)
         for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
             c = np.uint64(i) * np.uint64(PLAIN_DIMS)
-            relative_rotation(mode, uniform(key, c), uniform(key, c + np.uint64(1)),
-                              uniform(key, c + np.uint64(2)), bases, R, t1, t2)
             ux, uy, uz = unit_vector(uniform(key, c + np.uint64(3)), uniform(key, c + np.uint64(4)))
             r = radius * uniform(key, c + np.uint64(5)) ** (1.0 / 3.0)
-            x[0] = r * ux
-            x[1] = r * uy
-            x[2] = r * uz
-            _rotate_segments(segs2, R, rot2)
-            if _chains_overlap(segs1, mid1, half1, rot2, x, rho, wa, wb):
+            tx, ty, tz = r * ux, r * uy, r * uz
+            if not near_chain(segs1, sph2, tx, ty, tz, rho):
+                continue
+            relative_rotation(mode, uniform(key, c), uniform(key, c + np.uint64(1)),
+                              uniform(key, c + np.uint64(2)), bases, R, t1, t2)
+            rot = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
+            if pairs_overlap(segs1, sph1, segs2, sph2, rot, tx, ty, tz, rho):
                 hits[i] = 1
     return hits
 
