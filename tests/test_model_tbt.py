@@ -141,3 +141,14 @@ def test_scale_invariance(scale):
     b = ThrowBounceTangle().run(p.scaled(scale), 0.37 * scale, seed=2, budget=budget(6000)).probabilities
     for key in a:
         assert b[key].value == pytest.approx(a[key].value, rel=1e-9, abs=1e-12), key
+
+
+def test_pipeline_target_holds_for_every_requested_output():
+    from meshstaple.config import Config, ModelSpec, SamplingSpec
+    from meshstaple.model.pipeline import run_particle
+
+    outputs = ("v_ex", "phi", "r_ex", "p_v", "p_e", "p_et", "p_t", "phi_t")
+    cfg = Config(model=ModelSpec(outputs=outputs), sampling=SamplingSpec(target_rse=0.03, seed=2, tbt_chunk=2048))
+    res = run_particle(staple(angle=60), cfg)
+    assert all(e.rse <= 0.03 for e in res.results.values()), {k: e.rse for k, e in res.results.items()}
+    assert res.stages["v_ex"].stop == "target_rse" and res.stages["tbt"].stop == "target_rse"

@@ -151,11 +151,15 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         tbt = ThrowBounceTangle.from_spec(model, sampling)
         tbt_progress = (lambda n, r: progress("tbt", n, r)) if progress else None
         remaining = None if sampling.time_budget is None else max(sampling.time_budget - vex.stats.wall_s, 0.0)
+        target = sampling.target_rse
+        if target is not None and "phi_t" in outputs:
+            # phi_t = phi p_t: leave room for phi's own error, so phi_t meets the target too
+            target = math.sqrt(max(target**2 - values["phi"].rse ** 2, 0.25 * target**2))
         res = tbt.run(
             particle,
             r_ex=values["r_ex"].value,
             seed=sampling.seed,
-            budget=Budget(sampling.samples, sampling.target_rse, remaining, sampling.tbt_chunk),
+            budget=Budget(sampling.samples, target, remaining, sampling.tbt_chunk),
             outputs=outputs,
             progress=tbt_progress,
         )
