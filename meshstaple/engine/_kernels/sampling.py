@@ -14,6 +14,8 @@ import math
 import numba as nb
 import numpy as np
 
+from meshstaple.engine._kernels.rotations import store_matrix, uniform_rotation
+
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
@@ -41,27 +43,9 @@ def uniform(key, counter):
 
 
 @nb.njit(inline="always")
-def quaternion_matrix(w, x, y, z, out):
-    """Rotation matrix of the unit quaternion (w, x, y, z), written into out (3, 3)."""
-    out[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    out[0, 1] = 2.0 * (x * y - z * w)
-    out[0, 2] = 2.0 * (x * z + y * w)
-    out[1, 0] = 2.0 * (x * y + z * w)
-    out[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    out[1, 2] = 2.0 * (y * z - x * w)
-    out[2, 0] = 2.0 * (x * z - y * w)
-    out[2, 1] = 2.0 * (y * z + x * w)
-    out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
-
-
-@nb.njit(inline="always")
 def haar_rotation(u1, u2, u3, out):
-    """Haar-uniform rotation from three uniforms (Shoemake's method)."""
-    a = math.sqrt(1.0 - u1)
-    b = math.sqrt(u1)
-    t2 = 2.0 * math.pi * u2
-    t3 = 2.0 * math.pi * u3
-    quaternion_matrix(b * math.cos(t3), a * math.sin(t2), a * math.cos(t2), b * math.sin(t3), out)
+    """Haar-uniform rotation from three uniforms, written into out (3, 3)."""
+    store_matrix(uniform_rotation(u1, u2, u3), out)
 
 
 @nb.njit(inline="always")
