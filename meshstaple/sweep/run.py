@@ -1,0 +1,383 @@
+"""Run a sweep: every unfinished design, locally or on Dask, into the store.
+
+Execution
+---------
+``workers=1``
+    In the calling process, one design after the other.
+``workers=N`` (default: all cores)
+    A ``concurrent.futures.ProcessPoolExecutor`` of N spawned processes,
+    each limited to one numba thread (each runs its own design). At most
+    2N designs are queued at a time, so an interrupt has little to cancel.
+``scheduler="tcp://host:port"`` or ``dask_local=N``
+    A Dask distributed cluster (an existing scheduler, or a LocalCluster of
+    N one-thread worker processes). Dask is imported only here.
+
+Every executor runs the same :func:`run_design` on the same design
+configs, whose seeds come from the designs themselves
+(:mod:`meshstaple.sweep.grid`), and the Monte Carlo kernels give the same
+numbers for a seed whatever the threads: the stored rows are identical
+whichever executor ran them, in whatever order.
+
+The driver alone writes the store, one transaction per finished design, as
+results arrive. Designs already in the store (same config hash) are not run
+again, so a killed sweep resumes where it stopped. On Ctrl-C the queued
+designs are cancelled, the workers are stopped (the designs they were
+running are lost, nothing partial is written) and ``KeyboardInterrupt``
+propagates with every finished row kept.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from meshstaple.config import Config
+from meshstaple.errors import InputError
+from meshstaple.sweep.grid import Grid, expand
+from meshstaple.sweep.store import Store, design_row
+
+__all__ = ["SweepReport", "run_sweep", "run_design", "default_store", "plan_sweep"]
+
+WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+
+def default_store(config: Config) -> Path:
+    """``results/<config name>.sqlite``."""
+    return Path("results") / f"{config.name}.sqlite"
+
+
+def _limit_threads() -> None:
+    import numba
+
+    numba.set_num_threads(1)
+
+
+def run_design(config: Config, one_thread: bool = True) -> dict:
+    """Run one design; never raises for a design's own failure.
+
+    Returns
+    -------
+    dict
+        ``{"results": {name: (value, stderr, n)}, "samples", "seed", "wall_s",
+        "backend", "version", "notes"}``; or ``{"rejected": message}`` when
+        the design is an invalid input; or ``{"error": traceback}``.
+    """
+    from meshstaple.model.pipeline import run_config
+
+    if one_thread:
+        _limit_threads()
+    try:
+        result = run_config(config)
+    except InputError as exc:
+        return {"rejected": str(exc)}
+    except Exception:  # a bug or a numerical failure: reported, the sweep goes on
+        return {"error": traceback.format_exc(limit=-3)}
+    return {
+        "results": {k: (e.value, e.stderr, e.n_samples) for k, e in result.results.items()},
+        "samples": result.samples,
+        "seed": result.seed,
+        "wall_s": result.wall_s,
+        "backend": result.backend,
+        "version": result.version,
+        "notes": list(result.notes),
+    }
+
+
+def _exit_with_parent() -> None:
+    """Exit as soon as the driver process dies (even by SIGKILL)."""
+    import multiprocessing
+    import threading
+    from multiprocessing.connection import wait
+
+    parent = multiprocessing.parent_process()
+    if parent is None:
+        return
+
+    def watch():
+        wait([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="meshstaple-parent-watch", daemon=True).start()
+
+
+def _init_worker() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
+    os.environ.update(WORKER_ENV)
+    _limit_threads()
+    _exit_with_parent()
+
+
+# -- executors ------------------------------------------------------------------
+
+
+class _Serial:
+    name = "in-process"
+
+    def results(self, designs):
+        for d in designs:
+            yield d, run_design(d.config, one_thread=False)
+
+    def close(self, abort: bool) -> None:
+        pass
+
+
+class _Processes:
+    def __init__(self, workers: int):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.name = f"{workers} local processes"
+        self.workers = workers
+        self._pending = {}
+        self._executor = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_init_worker)
+
+    def results(self, designs):
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        todo = iter(designs)
+        window = 2 * self.workers
+        while True:
+            while len(self._pending) < window:
+                d = next(todo, None)
+                if d is None:
+                    break
+                self._pending[self._executor.submit(run_design, d.config)] = d
+            if not self._pending:
+                return
+            done, _ = wait(self._pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield self._pending.pop(fut), fut.result()
+
+    def close(self, abort: bool) -> None:
+        if abort:
+            for fut in self._pending:
+                fut.cancel()
+            terminate = getattr(self._executor, "terminate_workers", None)  # Python >= 3.14
+            if terminate is not None:
+                terminate()
+            else:
+                for proc in list((getattr(self._executor, "_processes", None) or {}).values()):
+                    proc.terminate()
+        self._executor.shutdown(wait=True, cancel_futures=True)
+
+
+class _Dask:
+    def __init__(self, scheduler: str | None = None, n_local: int | None = None, processes: bool = True):
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise InputError("--scheduler" if scheduler else "--dask-local",
+                             "needs Dask: pip install 'dask[distributed]'") from None
+        self.cluster = None
+        self._futures = []
+        if scheduler:
+            try:
+                self.client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as exc:
+                raise InputError("--scheduler", f"cannot reach {scheduler}: {exc}") from None
+            self.name = f"Dask scheduler {scheduler}"
+        else:
+            extra = {"env": dict(WORKER_ENV)} if processes else {}
+            self.cluster = LocalCluster(n_workers=n_local, threads_per_worker=1, processes=processes,
+                                        dashboard_address=None, **extra)
+            self.client = Client(self.cluster)
+            self.name = f"Dask LocalCluster of {n_local} workers"
+
+    def results(self, designs):
+        from dask.distributed import as_completed
+
+        by_future = {}
+        for d in designs:
+            fut = self.client.submit(run_design, d.config, key=f"meshstaple-design-{d.key}")
+            by_future[fut] = d
+        self._futures = list(by_future)
+        for fut in as_completed(self._futures):
+            yield by_future[fut], fut.result()
+
+    def close(self, abort: bool) -> None:
+        if abort and self._futures:
+            self.client.cancel(self._futures)
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+# -- the sweep ----------------------------------------------------------------
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did.
+
+    Attributes
+    ----------
+    store : Path
+    grid : Grid
+        The expanded sweep (designs, skipped, rejected).
+    already : int
+        Designs found finished in the store.
+    ran : int
+        Designs run and stored now.
+    rejected : list of (dict, str)
+        Designs rejected as invalid input while running.
+    failed : list of (dict, str)
+        Designs whose run raised (values, traceback).
+    executor : str
+    wall_s : float
+    """
+
+    store: Path
+    grid: Grid
+    already: int = 0
+    ran: int = 0
+    rejected: list = field(default_factory=list)
+    failed: list = field(default_factory=list)
+    executor: str = ""
+    wall_s: float = 0.0
+
+    @property
+    def todo(self) -> int:
+        return len(self.grid.designs) - self.already
+
+    def plan(self) -> str:
+        g = self.grid
+        skipped = ", ".join(f"{n} {name}" for name, n in g.skipped.items()) or "none"
+        if not self.todo:
+            running = "nothing to run"
+        else:
+            running = f"running {self.todo} on {self.executor}" if self.executor else f"{self.todo} to run (dry run)"
+        return (f"{g.total} grid designs: skipped {skipped}; {len(g.rejected)} rejected by the particle factory; "
+                f"{len(g.designs)} to store, {self.already} already in {self.store}; {running}")
+
+    def summary(self) -> str:
+        rate = self.ran / self.wall_s if self.wall_s > 0 else 0.0
+        lines = [f"stored {self.ran} designs in {self.wall_s:.1f} s ({rate:.3g}/s); "
+                 f"{self.already + self.ran} of {len(self.grid.designs)} in {self.store}"]
+        for title, items in (("rejected by the particle factory", list(self.grid.rejected) + self.rejected),
+                             ("failed", self.failed)):
+            if items:
+                values, why = items[0]
+                lines.append(f"{len(items)} designs {title}; first {values}: {why.strip().splitlines()[-1]}")
+        return "\n".join(lines)
+
+
+def plan_sweep(config: Config, store: str | Path | None = None) -> SweepReport:
+    """Expand the sweep and count what the store already holds, without running."""
+    path = Path(store) if store is not None else default_store(config)
+    grid = expand(config)
+    done = set()
+    if path.exists():
+        with Store(path, create=False) as st:
+            done = st.finished()
+    already = sum(1 for d in grid.designs if d.key in done)
+    return SweepReport(path, grid, already=already)
+
+
+def _executor(workers, scheduler, dask_local, dask_processes, todo: int):
+    dask = scheduler is not None or dask_local is not None
+    if dask and workers is not None:
+        raise InputError("--workers", "applies to local processes; with Dask size the cluster instead")
+    if dask_local is not None and dask_local < 1:
+        raise InputError("--dask-local", f"must be >= 1 workers, got {dask_local}")
+    if workers is not None and workers < 1:
+        raise InputError("--workers", f"must be >= 1, got {workers}")
+    if not todo:
+        return _Serial()
+    if dask:
+        return _Dask(scheduler, dask_local, dask_processes)
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    workers = min(workers, todo)
+    return _Serial() if workers == 1 else _Processes(workers)
+
+
+def run_sweep(
+    config: Config,
+    store: str | Path | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    dask_local: int | None = None,
+    dask_processes: bool = True,
+    progress: bool = True,
+    log=None,
+) -> SweepReport:
+    """Run every design of ``config.sweep`` not yet in the store.
+
+    Parameters
+    ----------
+    config : Config
+        With a ``sweep`` section.
+    store : str or Path, optional
+        Default ``results/<config name>.sqlite``.
+    workers : int, optional
+        Local processes (default all cores; 1 runs in this process).
+    scheduler : str, optional
+        Address of a Dask scheduler, ``tcp://host:port``.
+    dask_local : int, optional
+        Run on a Dask LocalCluster of this many workers.
+    dask_processes : bool
+        LocalCluster workers as processes (False: threads of this process).
+    progress : bool
+        Show a progress bar with ETA on a terminal.
+    log : callable, optional
+        Receives the plan line before running.
+
+    Returns
+    -------
+    SweepReport
+
+    Raises
+    ------
+    InputError
+        A bad sweep spec or executor option.
+    KeyboardInterrupt
+        After stopping the workers; finished rows are kept.
+    """
+    from tqdm import tqdm
+
+    report = plan_sweep(config, store)
+    with Store(report.store) as st:
+        done = st.finished()
+        todo = [d for d in report.grid.designs if d.key not in done]
+        st.set_meta(
+            name=config.name,
+            grid=json.dumps([k for k, _ in report.grid.axes]),
+            sweep_config=json.dumps({**config.to_dict(), "sweep": {
+                "grid": {k: list(v) for k, v in report.grid.axes}, "skip": list(config.sweep.skip)}},
+                default=list),
+        )
+        pool = _executor(workers, scheduler, dask_local, dask_processes, len(todo))
+        report.executor = pool.name
+        if log is not None:
+            log(report.plan())
+        t0 = time.perf_counter()
+        bar = tqdm(total=len(todo), desc=config.name, unit="design", disable=None if progress else True,
+                   smoothing=0.05)
+        abort = True
+        try:
+            for design, outcome in pool.results(todo):
+                values = dict(design.values)
+                if "rejected" in outcome:
+                    report.rejected.append((values, outcome["rejected"]))
+                elif "error" in outcome:
+                    report.failed.append((values, outcome["error"]))
+                else:
+                    st.add(design_row(design, config.sampling.seed, outcome))
+                    report.ran += 1
+                bar.update(1)
+                if report.failed or report.rejected:
+                    bar.set_postfix(failed=len(report.failed), rejected=len(report.rejected), refresh=False)
+            abort = False
+        finally:
+            bar.close()
+            pool.close(abort)
+            report.wall_s = time.perf_counter() - t0
+    return report
