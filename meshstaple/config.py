@@ -294,9 +294,20 @@ class Config:
         blob = json.dumps(self.to_dict(), sort_keys=True, default=list)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
+    def to_raw(self) -> dict:
+        """The config as a YAML-style mapping that :func:`parse_config` accepts again."""
+        raw = json.loads(json.dumps(self.to_dict(), default=list))
+        for section in raw.values():
+            for key in [k for k, v in section.items() if v is None]:
+                del section[key]
+        cs = raw["particle"].get("cross_section")
+        if isinstance(cs, list) and cs and cs[0] == "rectangle":
+            raw["particle"]["cross_section"] = {"rectangle": list(cs[1])}
+        return raw
+
     def with_values(self, values: dict[str, Any]) -> "Config":
         """A copy with dotted keys replaced, validated again."""
-        raw = self.to_dict()
+        raw = self.to_raw()
         for k, v in values.items():
             _set_dotted(raw, k, v)
         return parse_config(raw, name=self.name, base_dir=self.base_dir)

@@ -79,3 +79,14 @@ def test_override_sets_values(tmp_path):
 
     cfg = load_config(STANDARD, ["particle.angle=60", "sampling.seed=3", "model.outputs=[v_ex]"])
     assert cfg.particle.angle == 60 and cfg.sampling.seed == 3 and cfg.model.outputs == ("v_ex",)
+
+
+def test_with_values_round_trips_every_kind(tmp_path):
+    from meshstaple.config import load_config
+
+    custom = load_config(STANDARD.parent / "custom_backbone.yaml")
+    assert custom.with_values({"particle.diameter": 0.05}).particle.diameter == 0.05
+    square = load_config(STANDARD, ["particle.cross_section={rectangle: [0.03, 0.05]}"])
+    again = square.with_values({"particle.angle": 60})
+    assert again.particle.cross_section == ("rectangle", (0.03, 0.05)) and again.particle.angle == 60
+    assert again.with_values({}).hash() == again.hash()

@@ -150,23 +150,6 @@ def crossing_legs(config: Config) -> bool:
 FILTERS = {"crossing_legs": crossing_legs}
 
 
-def _reparseable(config: Config) -> dict:
-    """The config as a raw mapping that :func:`parse_config` accepts again."""
-    raw = config.to_dict()
-    for section in raw.values():
-        for key in [k for k, v in section.items() if v is None]:
-            del section[key]
-    particle = raw["particle"]
-    cs = particle.get("cross_section")
-    if isinstance(cs, (tuple, list)) and cs and cs[0] == "rectangle":
-        particle["cross_section"] = {"rectangle": list(cs[1])}
-    for key in ("nodes", "edges", "nets"):
-        if key in particle:
-            particle[key] = json.loads(json.dumps(particle[key], default=list))
-    raw["model"]["outputs"] = list(raw["model"]["outputs"])
-    return raw
-
-
 def _with(raw: dict, values: dict) -> dict:
     out = {section: dict(body) for section, body in raw.items()}
     for key, value in values.items():
@@ -177,7 +160,7 @@ def _with(raw: dict, values: dict) -> dict:
 
 def design_config(base: Config, values: dict) -> Config:
     """``base`` with the dotted ``values`` set, validated again."""
-    return parse_config(_with(_reparseable(base), values), name=base.name, base_dir=base.base_dir)
+    return parse_config(_with(base.to_raw(), values), name=base.name, base_dir=base.base_dir)
 
 
 def _check_axes(base: Config, base_raw: dict, axes) -> None:
@@ -214,7 +197,7 @@ def expand(config: Config, check_particles: bool = True) -> Grid:
     if config.sweep is None:
         raise InputError("sweep", "the config has no sweep section (sweep: {grid: {particle.angle: [...]}})")
     axes = tuple(config.sweep.grid)
-    base_raw, base_identity = _reparseable(config), _identity(config)
+    base_raw, base_identity = config.to_raw(), _identity(config)
     _check_axes(config, base_raw, axes)
     filters = [(name, FILTERS[name]) for name in config.sweep.skip]
     skipped = {name: 0 for name, _ in filters}
