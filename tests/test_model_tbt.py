@@ -152,3 +152,21 @@ def test_pipeline_target_holds_for_every_requested_output():
     res = run_particle(staple(angle=60), cfg)
     assert all(e.rse <= 0.03 for e in res.results.values()), {k: e.rse for k, e in res.results.items()}
     assert res.stages["v_ex"].stop == "target_rse" and res.stages["tbt"].stop == "target_rse"
+
+
+@pytest.mark.parametrize("kwargs", [dict(angle=0.5, leg=0.4), dict(angle=179.9), dict(leg=1e-3), dict(leg=3.0, angle=100),
+                                    dict(diameter=1e-4), dict(diameter=0.3), dict(twist=360)])
+def test_extreme_designs_run_the_full_model(kwargs):
+    from meshstaple.config import Config, ModelSpec, SamplingSpec
+    from meshstaple.model.pipeline import run_particle
+
+    outputs = ("v_ex", "phi", "pf", "r_ex", "p_v", "p_e", "p_et", "p_t", "phi_t")
+    cfg = Config(model=ModelSpec(outputs=outputs), sampling=SamplingSpec(samples=20000, seed=3, tbt_chunk=4096))
+    res = run_particle(staple(**kwargs), cfg)
+    for key, e in res.results.items():
+        if key == "p_et" and res.results["p_e"].value == 0:
+            # undefined: nothing engaged; the run says so
+            assert math.isnan(e.value) and any("p_et is undefined" in n for n in res.notes)
+            continue
+        assert math.isfinite(e.value) and math.isfinite(e.stderr) and e.value >= 0, key
+        assert e.stderr > 0 or e.value == 0 or key in ("pf",), key
