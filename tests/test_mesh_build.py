@@ -59,9 +59,7 @@ def designs(section):
 
 ROUND = designs("round")
 SQUARE = designs("square")
-# Their exact round volume is a quadrature of near-coincident capsules, ~10 s each.
-SLOW_ROUND = {"zshape-angle0.5", "staple-angle0.5-leg3-twist180"}
-ROUND_CASES = [pytest.param(name, marks=pytest.mark.validate) if name in SLOW_ROUND else name for name in ROUND]
+
 
 
 def check_closed(mesh):
@@ -75,7 +73,7 @@ def check_closed(mesh):
 
 
 @pytest.mark.parametrize("segments", [32, 64])
-@pytest.mark.parametrize("name", ROUND_CASES)
+@pytest.mark.parametrize("name", ROUND)
 def test_round_mesh_is_closed_and_within_polygon_error(name, segments):
     particle = ROUND[name]
     mesh = build_mesh(particle, segments)
