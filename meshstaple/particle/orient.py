@@ -34,18 +34,13 @@ import numpy as np
 
 from meshstaple.particle.particle import Particle
 
-__all__ = ["pancake_bases", "crown_edge", "ISOTROPIC", "PANCAKE", "FIXED", "mode_code"]
+__all__ = ["pancake_bases", "crown_edge", "ISOTROPIC", "PANCAKE", "FIXED"]
 
 ISOTROPIC, PANCAKE, FIXED = 0, 1, 2
 _GRID = 7200
 _ANGLE_TOL = 1e-9
 _SYMMETRY_WEIGHT = 1e-6
 _SYMMETRIC_WEIGHT = 1e3
-
-
-def mode_code(orientation: str) -> int:
-    """Kernel code of an orientation mode name."""
-    return {"isotropic": ISOTROPIC, "pancake": PANCAKE}[orientation]
 
 
 def crown_edge(particle: Particle) -> int:

@@ -466,11 +466,6 @@ def _bounce_direction(key, c, nx, ny, nz, ux, uy, uz, bounce_mode, cone_cos):
     return rx, ry, rz
 
 
-def tbt_dims(k: int, bounce_mode: int) -> int:
-    """Uniforms per placement: rotation 3, position 2, direction set 3, then per direction the bounce."""
-    return 8 + k * (2 if bounce_mode == 0 else 128)
-
-
 @nb.njit(cache=True, parallel=True)
 def tbt_samples(segs1, tris1, tri_net1, corners1, corner_net1, segs2, tris2, rho, r_ex, key, n, mode, bases,
                 directions, need_engage, need_bounce, bounce_mode, cone_cos, trap_mode, eps):
