@@ -17,7 +17,7 @@ N_DESIGNS = 40
 SWEEP = {
     "particle": {"kind": "staple", "crown": 1.0, "leg": 0.5},
     "model": {"outputs": ["v_ex", "phi"]},
-    "sampling": {"samples": 30000, "seed": 11},
+    "sampling": {"samples": 200000, "seed": 11},
     "sweep": {"grid": {"particle.angle": {"linspace": [20, 120, N_DESIGNS // 2]}, "particle.leg": [0.3, 0.5]},
               "skip": ["crossing_legs"]},
 }
