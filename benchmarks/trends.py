@@ -25,11 +25,11 @@ SERIES = {
 }
 
 
-def measure(series: str, samples: int, **model) -> list[dict]:
+def measure(series: str, samples: int, catch_net: str = "span", **model) -> list[dict]:
     key, values, fixed = SERIES[series]
     rows = []
     for v in values:
-        p = staple(**{**fixed, key: v})
+        p = staple(**{**fixed, key: v}, catch_net=catch_net)
         cfg = Config(model=ModelSpec(outputs=OUTPUTS, **model), sampling=SamplingSpec(samples=samples, seed=1))
         res = run_particle(p, cfg)
         rows.append({key: v, **{k: (e.value, e.stderr) for k, e in res.results.items()}, "wall_s": res.wall_s})
@@ -52,6 +52,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=200000)
     ap.add_argument("--json")
+    ap.add_argument("--only", help="run only the series whose title contains this text")
     args = ap.parse_args()
     t0 = time.time()
     out = {}
@@ -59,7 +60,12 @@ def main() -> None:
         (name, dict(trap=trap, orientation="isotropic"), f"{name}, isotropic, trap={trap}")
         for trap in ("blocked", "corner") for name in SERIES
     ] + [(name, dict(orientation="pancake"), f"{name}, pancake, trap=blocked") for name in ("twist60", "twist90")]
+    plans += [(name, dict(catch_net="legs"), f"{name}, isotropic, trap=blocked, catch_net=legs")
+              for name in ("twist60", "twist90")]
+    plans += [("theta", dict(placement_centre="box"), "theta, isotropic, trap=blocked, placement_centre=box")]
     for name, model, title in plans:
+        if args.only and args.only not in title:
+            continue
         rows = measure(name, args.samples, **model)
         out[title] = rows
         print(f"\n### {title}\n")

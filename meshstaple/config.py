@@ -176,6 +176,7 @@ _PARTICLE = {
     "twist": (_any_angle, 0.0),
     "diameter": (_positive, 0.035),
     "cross_section": (_cross_section, "round"),
+    "catch_net": (_choice(("span", "legs")), "span"),
     "barb_length": (_positive, 0.15),
     "barb_angle": (_angle, 30.0),
     "barb_position": (_fraction, 1.0),
@@ -195,6 +196,7 @@ _MODEL = {
     "packing_constant": (_positive, 11.5),
     "outputs": (_outputs, list(OUTPUTS)),
     "sampling_radius": (_optional(_positive), None),
+    "placement_centre": (_choice(("centroid", "box")), "centroid"),
     "bounce": (_choice(("hemisphere", "reflection_cone")), "hemisphere"),
     "bounce_cone": (_angle, 45.0),
     "trap": (_choice(("blocked", "corner")), "blocked"),
@@ -225,6 +227,7 @@ class ParticleSpec:
     twist: float = 0.0
     diameter: float = 0.035
     cross_section: Any = "round"
+    catch_net: str = "span"
     barb_length: float = 0.15
     barb_angle: float = 30.0
     barb_position: float = 1.0
@@ -247,6 +250,7 @@ class ModelSpec:
     packing_constant: float = 11.5
     outputs: tuple[str, ...] = OUTPUTS
     sampling_radius: float | None = None
+    placement_centre: str = "centroid"
     bounce: str = "hemisphere"
     bounce_cone: float = 45.0
     trap: str = "blocked"
@@ -469,12 +473,12 @@ def build_particle(spec: ParticleSpec, base_dir: str = "."):
     common = dict(diameter=spec.diameter, section=spec.cross_section)
     staple_args = dict(crown=spec.crown, leg=spec.leg, angle=spec.angle, twist=spec.twist, **common)
     if spec.kind == "staple":
-        p = factories.staple(**staple_args)
+        p = factories.staple(**staple_args, catch_net=spec.catch_net)
     elif spec.kind == "zshape":
         p = factories.zshape(**staple_args)
     elif spec.kind == "barbed_staple":
         p = factories.barbed_staple(**staple_args, barb_length=spec.barb_length, barb_angle=spec.barb_angle,
-                                    barb_position=spec.barb_position)
+                                    barb_position=spec.barb_position, catch_net=spec.catch_net)
     elif spec.kind == "star":
         p = factories.star(arms=spec.arms, arm=spec.arm, layout=spec.layout,
                            reference_length=spec.reference_length, **common)

@@ -78,7 +78,7 @@ def test_stages_run_only_when_needed():
     segs, tris = p.body_segments, p.body_net_triangles
     corners = np.zeros((0, 3))
     ids = np.zeros(0, dtype=np.int64)
-    args = (corners, ids, segs, tris, 0.035, 0.38, chunk_key(1, 0), 5000, 0, np.eye(3)[None].copy(),
+    args = (corners, ids, segs, tris, 0.035, 0.38, np.zeros(3), chunk_key(1, 0), 5000, 0, np.eye(3)[None].copy(),
             np.array([[0.0, 0.0, 1.0]]))
     only_throw = kt.tbt_samples(segs, tris, p.net_ids, *args, False, False, 0, 0.5, 0, 1e-9)
     assert only_throw[:, 1].sum() > 0 and only_throw[:, 2].sum() == 0 and only_throw[:, 3].sum() == 0
@@ -170,3 +170,14 @@ def test_extreme_designs_run_the_full_model(kwargs):
             continue
         assert math.isfinite(e.value) and math.isfinite(e.stderr) and e.value >= 0, key
         assert e.stderr > 0 or e.value == 0 or key in ("pf",), key
+
+
+def test_placement_centre_box_equals_centroid_for_a_symmetric_rod():
+    rod = staple(angle=180)
+    a = ThrowBounceTangle().run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
+    b = ThrowBounceTangle(placement_centre="box").run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
+    assert a["p_v"].value == pytest.approx(b["p_v"].value, abs=1e-12)
+    p = staple(angle=60)
+    c = ThrowBounceTangle(placement_centre="box").run(p, 0.37, seed=4, budget=budget(8192)).probabilities
+    d = ThrowBounceTangle().run(p, 0.37, seed=4, budget=budget(8192)).probabilities
+    assert c["p_v"].value != d["p_v"].value

@@ -139,3 +139,13 @@ def test_extreme_staples_have_finite_geometry(kwargs):
     p = staple(**kwargs)
     assert np.isfinite(p.volume) and p.volume > 0
     assert np.isfinite(p.bounding_radius)
+
+
+def test_leg_nets_stay_planar_under_twist():
+    p = staple(twist=90, catch_net="legs")
+    assert len(p.nets) == 2 and all(len(n) == 3 for n in p.nets)
+    flat = staple(catch_net="legs")
+    # two triangles over the untwisted quadrilateral, each half its area
+    assert flat.net_area == pytest.approx(0.5)
+    with pytest.raises(InputError, match="particle.catch_net"):
+        staple(catch_net="both")

@@ -236,6 +236,10 @@ class ThrowBounceTangle:
         (it is driven into the closed corner of the net, not out of it);
         ``corner`` if the point where particle 2's branch crosses particle
         1's net moves toward that net's nearest enclosed corner.
+    placement_centre : {"centroid", "box"}
+        The point of each particle that the placement sphere (Eq. 4) joins:
+        the reference point (length-weighted backbone centroid), or the
+        centre of the backbone's bounding box.
     """
 
     def __init__(
@@ -246,11 +250,15 @@ class ThrowBounceTangle:
         bounce: str = "hemisphere",
         bounce_cone: float = 45.0,
         trap: str = "blocked",
+        placement_centre: str = "centroid",
     ):
         if bounce not in BOUNCE:
             raise InputError("model.bounce", f"{bounce!r} is not one of {', '.join(BOUNCE)}")
         if trap not in TRAP:
             raise InputError("model.trap", f"{trap!r} is not one of {', '.join(TRAP)}")
+        if placement_centre not in ("centroid", "box"):
+            raise InputError("model.placement_centre", f"{placement_centre!r} is not one of centroid, box")
+        self.placement_centre = placement_centre
         self.orientation = orientation
         self.pancake_rule = pancake_rule
         self.directions = int(directions)
@@ -262,7 +270,7 @@ class ThrowBounceTangle:
     def from_spec(cls, model, sampling) -> "ThrowBounceTangle":
         """Build from the config's model and sampling sections."""
         return cls(model.orientation, model.pancake_rule, sampling.directions, model.bounce,
-                   model.bounce_cone, model.trap)
+                   model.bounce_cone, model.trap, model.placement_centre)
 
     def run(
         self,
@@ -305,10 +313,14 @@ class ThrowBounceTangle:
         cone_cos = math.cos(math.radians(self.bounce_cone))
         bounce_mode = BOUNCE[self.bounce]
         trap_mode = TRAP[self.trap]
+        centre = np.zeros(3)
+        if self.placement_centre == "box":
+            pts = segs.reshape(-1, 3)
+            centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
 
         def kernel(key, n):
-            return kt.tbt_samples(segs, tris, tri_net, corners, corner_net, segs, tris, rho, float(r_ex), key, n,
-                                  mode, bases, dirs, need_engage, need_bounce, bounce_mode, cone_cos, trap_mode, eps)
+            return kt.tbt_samples(segs, tris, tri_net, corners, corner_net, segs, tris, rho, float(r_ex), centre, key,
+                                  n, mode, bases, dirs, need_engage, need_bounce, bounce_mode, cone_cos, trap_mode, eps)
 
         wanted = [o for o in outputs if o in ("p_v", "p_e", "p_et", "p_t", "phi_t")]
 

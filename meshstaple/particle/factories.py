@@ -87,6 +87,7 @@ def staple(
     twist: float = 0.0,
     diameter: float = 0.035,
     section: str | Sequence = "round",
+    catch_net: str = "span",
 ) -> Particle:
     """A staple: a crown and two legs (paper, Fig. 3a).
 
@@ -107,12 +108,16 @@ def staple(
     diameter : float
         Backbone thickness d [length].
     section : {"round", "square"} or ("rectangle", (a, b))
+    catch_net : {"span", "legs"}
+        ``span`` (default): one net, the quadrilateral bounded by the crown,
+        the legs and the segment joining the leg tips (non-planar when
+        twisted). ``legs``: one planar triangle per leg, bounded by the leg,
+        the crown and the chord from the leg tip to the far crown end (as
+        for z-shapes), which stays planar under twist.
 
     Returns
     -------
     Particle
-        One catch net: the quadrilateral bounded by the crown, the legs and
-        the segment joining the leg tips (non-planar when twisted).
 
     Raises
     ------
@@ -128,7 +133,13 @@ def staple(
         )
     nodes = np.array([ta, a, b, tb])
     edges = np.array([[0, 1], [1, 2], [2, 3]])
-    return Particle(nodes, edges, cs, nets=(nodes[[1, 2, 3, 0]],), reference_length=crown, kind="staple")
+    if catch_net == "span":
+        nets = (nodes[[1, 2, 3, 0]],)
+    elif catch_net == "legs":
+        nets = (np.array([a, ta, b]), np.array([b, tb, a]))
+    else:
+        raise InputError("particle.catch_net", f"{catch_net!r} is not one of span, legs")
+    return Particle(nodes, edges, cs, nets=nets, reference_length=crown, kind="staple")
 
 
 def zshape(
@@ -162,6 +173,7 @@ def barbed_staple(
     barb_length: float = 0.15,
     barb_angle: float = 30.0,
     barb_position: float = 1.0,
+    catch_net: str = "span",
 ) -> Particle:
     """A staple with a barb on each leg, like a harpoon.
 
@@ -176,10 +188,13 @@ def barbed_staple(
     barb_position : float
         Where the barb starts, as a fraction of the leg from the crown, in (0, 1].
 
+    catch_net : {"span", "legs"}
+        The staple's own nets, see :func:`staple`.
+
     Returns
     -------
     Particle
-        The staple's net, plus one triangular net per barb, enclosed by the
+        The staple's nets, plus one triangular net per barb, enclosed by the
         barb, the leg and the segment joining the barb tip to the leg.
     """
     _positive("particle.barb_length", barb_length)
@@ -188,11 +203,11 @@ def barbed_staple(
         raise InputError("particle.barb_angle", f"must be in (0, 180) degrees, got {barb_angle!r}")
     if not (isinstance(barb_position, (int, float)) and 0.0 < barb_position <= 1.0):
         raise InputError("particle.barb_position", f"must be in (0, 1], got {barb_position!r}")
-    base = staple(crown, leg, angle, twist, diameter, section)
+    base = staple(crown, leg, angle, twist, diameter, section, catch_net)
     ta, a, b, tb = base.nodes
     nodes = [ta, a, b, tb]
     edges = [[1, 2]]
-    nets = [base.nets[0]]
+    nets = list(base.nets)
     centre = 0.5 * (a + b)
     for joint, tip, joint_idx, tip_idx in ((a, ta, 1, 0), (b, tb, 2, 3)):
         d = tip - joint

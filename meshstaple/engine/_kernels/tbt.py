@@ -467,12 +467,13 @@ def _bounce_direction(key, c, nx, ny, nz, ux, uy, uz, bounce_mode, cone_cos):
 
 
 @nb.njit(cache=True, parallel=True)
-def tbt_samples(segs1, tris1, tri_net1, corners1, corner_net1, segs2, tris2, rho, r_ex, key, n, mode, bases,
-                directions, need_engage, need_bounce, bounce_mode, cone_cos, trap_mode, eps):
+def tbt_samples(segs1, tris1, tri_net1, corners1, corner_net1, segs2, tris2, rho, r_ex, centre, key, n, mode,
+                bases, directions, need_engage, need_bounce, bounce_mode, cone_cos, trap_mode, eps):
     """Throw-bounce-tangle samples: one row per placement.
 
-    For each placement: particle 2 on the sphere of radius r_ex about particle
-    1 with a random orientation; rejected (row of zeros) if it overlaps.
+    For each placement: particle 2 at a random orientation, its placement
+    centre (``centre`` in its body frame) on the sphere of radius r_ex about
+    particle 1's; rejected (row of zeros) if it overlaps.
     Otherwise K = len(directions) throw directions (the rows of ``directions``
     turned by a random rotation; K = 1 gives one uniform direction) are
     followed to first contact. Columns: accepted, fraction of directions that
@@ -510,6 +511,8 @@ def tbt_samples(segs1, tris1, tri_net1, corners1, corner_net1, segs2, tris2, rho
             x[0] = r_ex * px
             x[1] = r_ex * py
             x[2] = r_ex * pz
+            for j in range(3):
+                x[j] += centre[j] - (R[j, 0] * centre[0] + R[j, 1] * centre[1] + R[j, 2] * centre[2])
             for l in range(m2):
                 for e in range(2):
                     for j in range(3):
