@@ -46,10 +46,17 @@ def stable_rows(store):
     return {r["config_hash"]: {k: v for k, v in r.items() if k not in VOLATILE} for r in rows}
 
 
+def _as_from_a_terminal():
+    # a job started in the background by a non-interactive shell (as CI may run
+    # the suite) inherits SIGINT ignored; a terminal's Ctrl-C reaches a process
+    # whose SIGINT has its default action
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def cli(config_path, store, *flags):
     return subprocess.Popen([sys.executable, "-m", "meshstaple.cli", "sweep", str(config_path), "--store", str(store),
                              *flags], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_as_from_a_terminal)
 
 
 def count_rows(store):
