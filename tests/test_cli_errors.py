@@ -90,3 +90,9 @@ def test_with_values_round_trips_every_kind(tmp_path):
     again = square.with_values({"particle.angle": 60})
     assert again.particle.cross_section == ("rectangle", (0.03, 0.05)) and again.particle.angle == 60
     assert again.with_values({}).hash() == again.hash()
+
+
+def test_tbt_outputs_on_a_square_section_are_refused_up_front(capsys):
+    code, err = run_cli(["run", str(STANDARD.parent / "square_thick_staple.yaml"), "--set", "model.outputs=[p_t]"],
+                        capsys)
+    assert code == 2 and "model.outputs" in err and "round cross-section" in err

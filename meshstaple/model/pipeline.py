@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 from meshstaple import __version__
 from meshstaple.config import Config, build_particle
+from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.excluded_volume import (
     ExcludedVolume,
@@ -125,6 +126,9 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     outputs = model.outputs
     stages = needed_stages(outputs)
     budget = Budget(sampling.samples, sampling.target_rse, sampling.time_budget, sampling.chunk)
+    if stages["throw"] and not particle.is_round:
+        raise InputError("model.outputs", "p_v, p_e, p_et, p_t and phi_t need the exact capsule engine: "
+                         "a round cross-section")
     notes = []
     vex_model = ExcludedVolume(
         estimator=sampling.estimator,
