@@ -65,9 +65,9 @@ def sample_pairs(particle: Particle, r_ex: float, seed: int = 1, trap: str = "bl
         pair = {"rotation": R, "position": xc, "direction": u}
         found_engaged = found_engaged or pair
         b = _unit(rng)
-        if bounce(particle, R, xc, b[None], trap=trap)[0] or bounce(particle, R, xc, -b[None], trap=trap)[0]:
-            b = b if bounce(particle, R, xc, b[None], trap=trap)[0] else -b
-            found_entangled = {**pair, "bounce": b}
+        traps = bounce(particle, R, xc, np.stack([b, -b]), trap=trap)
+        if traps.any():
+            found_entangled = {**pair, "bounce": b if traps[0] else -b}
         if found_engaged and found_entangled:
             break
     return found_engaged, found_entangled
