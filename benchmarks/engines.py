@@ -21,11 +21,11 @@ import time
 import numba
 import numpy as np
 
-from meshstaple.engine._kernels import nets as nets_kernels
-from meshstaple.engine._kernels import overlap as overlap_kernels
-from meshstaple.engine._kernels import sampling
-from meshstaple.engine._kernels.rotations import uniform_rotations
-from meshstaple.engine._kernels.toi import capsule_impacts
+from meshstaple._kernels import nets as nets_kernels
+from meshstaple._kernels import overlap as overlap_kernels
+from meshstaple._kernels import sampling
+from meshstaple._kernels.rotations import uniform_rotations
+from meshstaple._kernels.toi import capsule_impacts
 from meshstaple.engine.backend import net_kernel_arrays
 from meshstaple.engine.capsule import CapsuleBackend, capsule_chain
 from meshstaple.engine.fcl import MeshBackend

@@ -71,7 +71,7 @@ def test_results_are_frozen_and_shaped(name):
 def test_capsule_and_mesh_agree_far_from_contact():
     p = staple()
     rng = np.random.default_rng(30)
-    from meshstaple.engine._kernels.rotations import uniform_rotations
+    from meshstaple._kernels.rotations import uniform_rotations
 
     rot = uniform_rotations(rng.random((500, 3)))
     tr = rng.uniform(-1, 1, (500, 3))

@@ -18,8 +18,8 @@ import numba as nb
 import numpy as np
 import pytest
 
-from meshstaple.engine._kernels.geometry import segment_segment_dist2
-from meshstaple.engine._kernels.rotations import uniform_rotations
+from meshstaple._kernels.geometry import segment_segment_dist2
+from meshstaple._kernels.rotations import uniform_rotations
 from meshstaple.engine.capsule import CapsuleBackend, capsule_chain
 from meshstaple.errors import InputError
 from meshstaple.particle import Particle, sphere, staple, star, zshape

@@ -5,10 +5,10 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from meshstaple.engine._kernels import geometry as g
-from meshstaple.engine._kernels import overlap as ov
-from meshstaple.engine._kernels import rotations as rt
-from meshstaple.engine._kernels import sampling, toi
+from meshstaple._kernels import geometry as g
+from meshstaple._kernels import overlap as ov
+from meshstaple._kernels import rotations as rt
+from meshstaple._kernels import sampling, toi
 from meshstaple.particle import staple, zshape
 
 

@@ -14,8 +14,8 @@ import pytest
 fcl = pytest.importorskip("fcl")
 trimesh = pytest.importorskip("trimesh")
 
-from meshstaple.engine._kernels.rotations import uniform_rotations  # noqa: E402
-from meshstaple.engine._kernels.toi import capsule_impact_distances  # noqa: E402
+from meshstaple._kernels.rotations import uniform_rotations  # noqa: E402
+from meshstaple._kernels.toi import capsule_impact_distances  # noqa: E402
 from meshstaple.engine.backend import get_backend  # noqa: E402
 from meshstaple.engine.capsule import CapsuleBackend, capsule_chain  # noqa: E402
 from meshstaple.engine.fcl import MeshBackend  # noqa: E402

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from meshstaple.engine._kernels.rotations import uniform_rotations
+from meshstaple._kernels.rotations import uniform_rotations
 from meshstaple.engine.backend import net_crossings
 from meshstaple.particle import Particle, barbed_staple, staple, zshape
 from meshstaple.particle.particle import CrossSection

@@ -11,8 +11,8 @@ import numba
 import numpy as np
 import pytest
 
-from meshstaple.engine._kernels import tbt as kt
-from meshstaple.engine._kernels.sampling import chunk_key
+from meshstaple._kernels import tbt as kt
+from meshstaple._kernels.sampling import chunk_key
 from meshstaple.model.montecarlo import Budget
 from meshstaple.model.tbt import ThrowBounceTangle, bounce, engaged, throw
 from meshstaple.particle import sphere, staple

@@ -24,8 +24,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from meshstaple.engine._kernels import nets as _nets
-from meshstaple.engine._kernels.rotations import rotation_errors
+from meshstaple._kernels import nets as _nets
+from meshstaple._kernels.rotations import rotation_errors
 from meshstaple.errors import InputError
 from meshstaple.particle.particle import Particle
 
@@ -304,8 +304,8 @@ def net_kernel_arrays(p1: Particle, p2: Particle) -> tuple:
 
     Returns (segs1, tris1, segs2, tris2, reach_f, reach_b): body segments
     (m, 2, 3), non-degenerate body net triangles (t, 3, 3) and the two
-    early-out radii, as :func:`~meshstaple.engine._kernels.nets.net_crossing_pose`
-    and :func:`~meshstaple.engine._kernels.nets.net_crossing_flags` take them.
+    early-out radii, as :func:`~meshstaple._kernels.nets.net_crossing_pose`
+    and :func:`~meshstaple._kernels.nets.net_crossing_flags` take them.
     """
     segs1 = p1.body_segments
     segs2 = p2.body_segments

@@ -9,7 +9,7 @@ is the centreline distance minus :math:`r_1 + r_2`:
 Overlap is :math:`\delta < 0`, computed exactly for every pose with the
 segment-segment kernel. The time of impact solves, per segment pair, for the
 ray's entry into the Minkowski difference thickened by :math:`r_1 + r_2`, in
-closed form (:mod:`meshstaple.engine._kernels.toi`). A backbone of a single
+closed form (:mod:`meshstaple._kernels.toi`). A backbone of a single
 node is a ball: a zero-length segment.
 
 This module validates and converts arguments, then calls the kernels; the
@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshstaple.engine._kernels.overlap import capsule_distances
-from meshstaple.engine._kernels.toi import capsule_impacts
+from meshstaple._kernels.overlap import capsule_distances
+from meshstaple._kernels.toi import capsule_impacts
 from meshstaple.engine.backend import (
     ImpactResult,
     NetCrossings,

@@ -70,8 +70,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meshstaple.engine._kernels.overlap import capsule_distances, chain_mesh_clearance, winding_numbers
-from meshstaple.engine._kernels.toi import capsule_impact_distances
+from meshstaple._kernels.overlap import capsule_distances, chain_mesh_clearance, winding_numbers
+from meshstaple._kernels.toi import capsule_impact_distances
 from meshstaple.engine.backend import (
     ImpactResult,
     NetCrossings,

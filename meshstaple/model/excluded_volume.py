@@ -32,12 +32,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meshstaple.engine._kernels import sampling as ks
-from meshstaple.engine._kernels import vex as kv
+from meshstaple._kernels import sampling as ks
+from meshstaple._kernels import vex as kv
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.montecarlo import Budget, run_chunks
-from meshstaple.particle.orient import FIXED, ISOTROPIC, PANCAKE, pancake_bases
+from meshstaple._kernels.sampling import FIXED, ISOTROPIC, PANCAKE
+from meshstaple.particle.orient import pancake_bases
 from meshstaple.particle.particle import Particle
 
 __all__ = [

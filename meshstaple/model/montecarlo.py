@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from meshstaple.engine._kernels.sampling import chunk_key
+from meshstaple._kernels.sampling import chunk_key
 from meshstaple.model.estimate import RunStats
 
 __all__ = ["Budget", "Accumulator", "run_chunks"]

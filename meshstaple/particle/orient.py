@@ -34,9 +34,8 @@ import numpy as np
 
 from meshstaple.particle.particle import Particle
 
-__all__ = ["pancake_bases", "crown_edge", "ISOTROPIC", "PANCAKE", "FIXED"]
+__all__ = ["pancake_bases", "crown_edge"]
 
-ISOTROPIC, PANCAKE, FIXED = 0, 1, 2
 _GRID = 7200
 _ANGLE_TOL = 1e-9
 _SYMMETRY_WEIGHT = 1e-6

@@ -18,7 +18,7 @@ at most two edges, each edge is longer than the wedges cut from its two ends
 
 Every other design (folded legs, sharp hooks, branches, crossings) is
 integrated numerically by nearest-segment ownership
-(:func:`meshstaple.engine._kernels.volume.union_volume_quadrature`),
+(:func:`meshstaple._kernels.volume.union_volume_quadrature`),
 refined until two successive Richardson estimates agree to ``rtol``.
 """
 
@@ -26,14 +26,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshstaple.engine._kernels.volume import union_volume_quadrature
+from meshstaple._kernels.volume import union_volume_quadrature
 
 __all__ = ["round_volume", "analytic_chain_volume", "quadrature_volume"]
 
 
 def _segment_distance(p0, p1, q0, q1) -> float:
     """Closest distance between two segments (small helper for validity checks)."""
-    from meshstaple.engine._kernels.geometry import segment_segment_dist2
+    from meshstaple._kernels.geometry import segment_segment_dist2
 
     return float(np.sqrt(segment_segment_dist2(p0, p1, q0, q1)))
 
@@ -209,7 +209,7 @@ def _near_stretches(segs: np.ndarray, r: float) -> tuple[np.ndarray, float]:
     free_length : float
         Total axis length outside the stretches.
     """
-    from meshstaple.engine._kernels.geometry import point_segment_dist2, segment_segment_closest
+    from meshstaple._kernels.geometry import point_segment_dist2, segment_segment_closest
 
     tasks = []
     free = 0.0

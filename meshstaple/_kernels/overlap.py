@@ -25,15 +25,15 @@ import math
 import numba as nb
 import numpy as np
 
-from meshstaple.engine._kernels.geometry import (
+from meshstaple._kernels.geometry import (
     dot,
     point_segment_dist2,
     segment_segment_closest_xyz,
     segment_triangle_dist2,
     triangle_solid_angle,
 )
-from meshstaple.engine._kernels.rotations import ball_point, uniform_rotation
-from meshstaple.engine._kernels.sampling import uniform
+from meshstaple._kernels.rotations import ball_point, uniform_rotation
+from meshstaple._kernels.sampling import uniform
 
 
 @nb.njit(cache=True)
@@ -194,9 +194,9 @@ def capsule_overlaps(segs1, segs2, rho, reach, rotations, translations):
 @nb.njit(cache=True)
 def uniform_pose_overlap(segs1, sph1, segs2, sph2, rho, reach, radius, u0, u1, u2, u3, u4, u5):
     """Overlap of the pose built from six uniforms: Haar rotation from u0..u2
-    (:func:`~meshstaple.engine._kernels.rotations.uniform_rotation`), translation
+    (:func:`~meshstaple._kernels.rotations.uniform_rotation`), translation
     uniform in the ball of ``radius`` from u3..u5
-    (:func:`~meshstaple.engine._kernels.rotations.ball_point`)."""
+    (:func:`~meshstaple._kernels.rotations.ball_point`)."""
     tx, ty, tz = ball_point(u3, u4, u5, radius)
     if tx * tx + ty * ty + tz * tz >= reach * reach or not near_chain(segs1, sph2, tx, ty, tz, rho):
         return False

@@ -16,9 +16,9 @@ import math
 import numba as nb
 import numpy as np
 
-from meshstaple.engine._kernels.geometry import segment_segment_dist2
-from meshstaple.engine._kernels.overlap import near_chain, pairs_overlap, segment_spheres
-from meshstaple.engine._kernels.sampling import relative_rotation, uniform, unit_vector
+from meshstaple._kernels.geometry import segment_segment_dist2
+from meshstaple._kernels.overlap import near_chain, pairs_overlap, segment_spheres
+from meshstaple._kernels.sampling import relative_rotation, uniform, unit_vector
 
 PLAIN_DIMS = 6
 UNION_DIMS = 9
@@ -41,7 +41,7 @@ def plain_hits(segs1, segs2, rho, radius, key, n, mode, bases):
 
     Placements whose reference point is farther from chain 1 than chain 2's
     reach are decided before their rotation is built
-    (:func:`~meshstaple.engine._kernels.overlap.near_chain`). Returns (n,)
+    (:func:`~meshstaple._kernels.overlap.near_chain`). Returns (n,)
     uint8 hits, so that the caller sums them in a fixed order.
     """
     hits = np.zeros(n, dtype=np.uint8)

@@ -4,7 +4,7 @@ Engagement (paper, Sec. 3) needs (i) a branch of particle 2 through a net of
 particle 1 (*forward*) and (ii) a branch of particle 1 through a net of
 particle 2 (*backward*). Both are tested in particle 1's body frame: particle
 2's segments and net triangles are posed by (R, t). Each segment-triangle
-test is :func:`~meshstaple.engine._kernels.geometry.segment_crosses_triangle`,
+test is :func:`~meshstaple._kernels.geometry.segment_crosses_triangle`,
 exact in sign for the posed doubles. Callers pass only non-degenerate net
 triangles (zero-area ones never cross, and posing must not turn them into
 slivers that would).
@@ -19,8 +19,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from meshstaple.engine._kernels.geometry import segment_crosses_triangle
-from meshstaple.engine._kernels.overlap import matrix9, pose_point, pose_segment
+from meshstaple._kernels.geometry import segment_crosses_triangle
+from meshstaple._kernels.overlap import matrix9, pose_point, pose_segment
 
 
 @nb.njit(cache=True)

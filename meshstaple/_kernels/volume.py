@@ -7,7 +7,7 @@ import math
 import numba as nb
 import numpy as np
 
-from meshstaple.engine._kernels.geometry import point_segment_dist2
+from meshstaple._kernels.geometry import point_segment_dist2
 
 
 @nb.njit(cache=True)

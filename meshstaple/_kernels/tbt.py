@@ -17,8 +17,8 @@ import math
 import numba as nb
 import numpy as np
 
-from meshstaple.engine._kernels.geometry import segment_segment_closest, segment_segment_dist2
-from meshstaple.engine._kernels.sampling import haar_rotation, relative_rotation, uniform, unit_vector
+from meshstaple._kernels.geometry import segment_segment_closest, segment_segment_dist2
+from meshstaple._kernels.sampling import haar_rotation, relative_rotation, uniform, unit_vector
 
 INF = np.inf
 

@@ -14,13 +14,14 @@ import math
 import numba as nb
 import numpy as np
 
-from meshstaple.engine._kernels.rotations import store_matrix, uniform_rotation
+from meshstaple._kernels.rotations import store_matrix, uniform_rotation
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
 _M2 = np.uint64(0x94D049BB133111EB)
 _INV53 = 1.0 / 9007199254740992.0
 
+# Orientation modes of the relative rotation (the only definition; Python code imports these).
 ISOTROPIC = 0
 PANCAKE = 1
 FIXED = 2

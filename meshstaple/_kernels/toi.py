@@ -38,7 +38,7 @@ import math
 import numba as nb
 import numpy as np
 
-from meshstaple.engine._kernels.geometry import (
+from meshstaple._kernels.geometry import (
     clip_slab,
     cross,
     dot,
@@ -46,7 +46,7 @@ from meshstaple.engine._kernels.geometry import (
     ray_sphere,
     segment_segment_closest_xyz,
 )
-from meshstaple.engine._kernels.overlap import chain_min_dist2, matrix9, pose_segment, segment_spheres
+from meshstaple._kernels.overlap import chain_min_dist2, matrix9, pose_segment, segment_spheres
 
 _EPS = 2.0 ** -52
 
@@ -159,7 +159,7 @@ def chain_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho,
     Returns (s, i, j): the translation to first contact (0 if the chains
     already touch or overlap, inf if they never meet) and the segment pair
     that touches (-1, -1 on a miss). ``sph1``, ``sph2`` are
-    :func:`~meshstaple.engine._kernels.overlap.segment_spheres`, ``tau2``
+    :func:`~meshstaple._kernels.overlap.segment_spheres`, ``tau2``
     :func:`pair_thresholds`, ``reach`` the sum of the solids' bounding radii.
     """
     lo, hi = ray_sphere(ux, uy, uz, -tx, -ty, -tz, reach)
