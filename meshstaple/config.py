@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from meshstaple.errors import InputError
+from meshstaple.model.outputs import OUTPUTS
 
 __all__ = [
     "Config",
@@ -34,7 +35,6 @@ __all__ = [
     "build_particle",
 ]
 
-OUTPUTS = ("v_ex", "phi", "pf", "r_ex", "p_v", "p_e", "p_et", "p_t", "phi_t")
 KINDS = ("staple", "zshape", "barbed_staple", "star", "backbone", "mesh", "sphere")
 
 

@@ -27,11 +27,10 @@ from meshstaple.model.excluded_volume import (
     packing_fraction,
 )
 from meshstaple.model.montecarlo import Budget
+from meshstaple.model.outputs import needed_stages
 from meshstaple.particle.particle import Particle
 
-__all__ = ["RunResult", "run_config", "run_particle", "needed_stages"]
-
-TBT_OUTPUTS = ("p_v", "p_e", "p_et", "p_t", "phi_t")
+__all__ = ["RunResult", "run_config", "run_particle"]
 
 
 @dataclass(frozen=True)
@@ -87,17 +86,6 @@ def _json_estimate(e: Estimate) -> dict:
     if math.isnan(e.value):
         return {"value": None, "stderr": None, "n_samples": e.n_samples}
     return {"value": e.value, "stderr": e.stderr, "n_samples": e.n_samples}
-
-
-def needed_stages(outputs: tuple[str, ...]) -> dict[str, bool]:
-    """Which stages a set of outputs needs."""
-    outs = set(outputs)
-    return {
-        "v_ex": True,
-        "throw": bool(outs & set(TBT_OUTPUTS)),
-        "engage": bool(outs & {"p_e", "p_et", "p_t", "phi_t"}),
-        "bounce": bool(outs & {"p_et", "p_t", "phi_t"}),
-    }
 
 
 def run_config(config: Config, progress=None) -> RunResult:

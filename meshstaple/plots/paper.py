@@ -36,6 +36,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from meshstaple.errors import InputError
+from meshstaple.model.outputs import REGISTRY
 from meshstaple.sweep.store import Store, unique_designs, varying
 
 __all__ = ["plot_stores", "classify", "StoreData", "heat_map", "line_figure"]
@@ -43,17 +44,7 @@ __all__ = ["plot_stores", "classify", "StoreData", "heat_map", "line_figure"]
 MAX_SERIES = 8
 MAP_MIN_VALUES = 8
 
-LABELS = {
-    "v_ex": r"$V_{ex}/l^3$",
-    "phi": r"$\phi$",
-    "pf": "PF",
-    "r_ex": r"$R_{ex}/l$",
-    "p_v": r"visibility $p_v$",
-    "p_e": r"engagement $p_e$",
-    "p_et": r"engaged $\to$ entangled $p_{et}$",
-    "p_t": r"entanglement $p_t$",
-    "phi_t": r"entanglement density $\phi_t$",
-}
+LABELS = {name: o.label for name, o in REGISTRY.items()}
 AXES = {
     "particle.angle": (r"crown-leg angle $\theta$ [°]", None),
     "particle.leg": (r"leg length $w/l$", "crown"),
