@@ -20,8 +20,10 @@ B_\rho`. That set is the union of
 and the entry into a union of convex sets is the least entry into any of
 them: each is a closed-form quadratic (balls, cylinders) or a slab clip
 (prism), so the result is exact up to rounding, with no stepping that could
-jump over a grazing contact. The time of impact of the chains is the least
-over pairs.
+jump over a grazing contact. The interval itself (entry and exit) is
+:func:`~meshstaple._kernels.intervals.pair_interval`, shared with the trap
+tests of the throw-bounce-tangle model. The time of impact of the chains is
+the least over pairs.
 
 When A and B are nearly parallel (:math:`\sin\theta \le \tau`) the prism's
 normal is ill-conditioned; it is then left out: what the cylinders do not
@@ -38,18 +40,9 @@ import math
 import numba as nb
 import numpy as np
 
-from meshstaple._kernels.geometry import (
-    clip_slab,
-    cross,
-    dot,
-    ray_cylinder,
-    ray_sphere,
-    segment_segment_closest_xyz,
-)
+from meshstaple._kernels.geometry import ray_sphere, segment_segment_closest_xyz
+from meshstaple._kernels.intervals import pair_interval, prism_threshold
 from meshstaple._kernels.overlap import chain_min_dist2, matrix9, pose_segment, segment_spheres
-
-_EPS = 2.0 ** -52
-
 
 @nb.njit(cache=True)
 def _entry(lo, hi):
@@ -67,8 +60,7 @@ def pair_thresholds(segs1, segs2, rho):
     out = np.empty((segs1.shape[0], segs2.shape[0]))
     for i in range(segs1.shape[0]):
         for j in range(segs2.shape[0]):
-            length = 2.0 * (sph1[i, 3] + sph2[j, 3])
-            out[i, j] = (8.0 * rho * _EPS / length) ** (2.0 / 3.0) if length > 0.0 else np.inf
+            out[i, j] = prism_threshold(rho, 2.0 * (sph1[i, 3] + sph2[j, 3]))
     return out
 
 
@@ -85,70 +77,16 @@ def pair_impact(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z,
 
     A = [a0, a1] fixed, B = [b0, b1] at s = 0, u unit; ``half_a``, ``half_b``
     the half-lengths, ``tau2`` the prism threshold (:func:`pair_thresholds`).
+    The entry of :func:`~meshstaple._kernels.intervals.pair_interval`, after
+    an early-out on the ball that holds P: the midpoint difference thickened
+    by both half-lengths and rho.
     """
-    eax = a1x - a0x
-    eay = a1y - a0y
-    eaz = a1z - a0z
-    ebx = b1x - b0x
-    eby = b1y - b0y
-    ebz = b1z - b0z
-    v00x = a0x - b0x
-    v00y = a0y - b0y
-    v00z = a0z - b0z
-    v11x = a1x - b1x
-    v11y = a1y - b1y
-    v11z = a1z - b1z
-    lo, hi = ray_sphere(ux, uy, uz, 0.5 * (v00x + v11x), 0.5 * (v00y + v11y), 0.5 * (v00z + v11z),
-                        half_a + half_b + rho)
+    lo, hi = ray_sphere(ux, uy, uz, 0.5 * (a0x + a1x - b0x - b1x), 0.5 * (a0y + a1y - b0y - b1y),
+                        0.5 * (a0z + a1z - b0z - b1z), half_a + half_b + rho)
     if _entry(lo, hi) >= best:
         return np.inf
-    v10x = v00x + eax
-    v10y = v00y + eay
-    v10z = v00z + eaz
-    v01x = v00x - ebx
-    v01y = v00y - eby
-    v01z = v00z - ebz
-    s = np.inf
-    # End point - end point: balls about the vertices of P.
-    lo, hi = ray_sphere(ux, uy, uz, v00x, v00y, v00z, rho)
-    s = min(s, _entry(lo, hi))
-    lo, hi = ray_sphere(ux, uy, uz, v10x, v10y, v10z, rho)
-    s = min(s, _entry(lo, hi))
-    lo, hi = ray_sphere(ux, uy, uz, v01x, v01y, v01z, rho)
-    s = min(s, _entry(lo, hi))
-    lo, hi = ray_sphere(ux, uy, uz, v11x, v11y, v11z, rho)
-    s = min(s, _entry(lo, hi))
-    # End point - interior: cylinders about the edges of P.
-    lo, hi = ray_cylinder(ux, uy, uz, v00x, v00y, v00z, eax, eay, eaz, rho)
-    s = min(s, _entry(lo, hi))
-    lo, hi = ray_cylinder(ux, uy, uz, v01x, v01y, v01z, eax, eay, eaz, rho)
-    s = min(s, _entry(lo, hi))
-    lo, hi = ray_cylinder(ux, uy, uz, v00x, v00y, v00z, -ebx, -eby, -ebz, rho)
-    s = min(s, _entry(lo, hi))
-    lo, hi = ray_cylinder(ux, uy, uz, v10x, v10y, v10z, -ebx, -eby, -ebz, rho)
-    s = min(s, _entry(lo, hi))
-    # Interior - interior: the prism over P, unless A and B are nearly parallel.
-    nx, ny, nz = cross(eax, eay, eaz, ebx, eby, ebz)
-    nn = dot(nx, ny, nz, nx, ny, nz)
-    if nn > tau2 * (4.0 * half_a * half_a) * (4.0 * half_b * half_b):
-        nl = math.sqrt(nn)
-        nx /= nl
-        ny /= nl
-        nz /= nl
-        h = dot(v00x, v00y, v00z, nx, ny, nz)
-        lo, hi = clip_slab(0.0, np.inf, dot(ux, uy, uz, nx, ny, nz), h - rho, h + rho)
-        # In-plane normals of the edges along a and along b: P lies between
-        # the edge lines through v00 and v11 (along a), v00 and v10 (along b).
-        mx, my, mz = cross(nx, ny, nz, eax, eay, eaz)
-        p = dot(v00x, v00y, v00z, mx, my, mz)
-        q = dot(v11x, v11y, v11z, mx, my, mz)
-        lo, hi = clip_slab(lo, hi, dot(ux, uy, uz, mx, my, mz), min(p, q), max(p, q))
-        mx, my, mz = cross(nx, ny, nz, ebx, eby, ebz)
-        p = dot(v00x, v00y, v00z, mx, my, mz)
-        q = dot(v10x, v10y, v10z, mx, my, mz)
-        lo, hi = clip_slab(lo, hi, dot(ux, uy, uz, mx, my, mz), min(p, q), max(p, q))
-        if lo <= hi:
-            s = min(s, lo)
+    lo, hi = pair_interval(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux, uy, uz, rho, tau2)
+    s = _entry(lo, hi)
     return s if s < best else np.inf
 
 
