@@ -39,6 +39,8 @@ __all__ = [
     "as_poses",
     "backbone_segments",
     "get_backend",
+    "branch_radius",
+    "live_net_triangles",
     "net_crossings",
     "net_kernel_arrays",
 ]
@@ -124,7 +126,9 @@ class Crossings:
     net : (n,) int
         Net of the netted particle (index into its ``nets``).
     point : (n, 3) float
-        Crossing point in particle 1's body frame [length].
+        Crossing point in particle 1's body frame [length]; for surface
+        crossings, where the segment's line meets the triangle's plane (NaN
+        for a segment parallel to it).
 
     A segment through an edge shared by two triangles of one net is listed
     once for each triangle.
@@ -185,8 +189,9 @@ class Backend(Protocol):
         """First contact of particle 2 translating along unit directions (k, 3)."""
         ...
 
-    def net_crossings(self, p1: Particle, p2: Particle, rotations, translations, detail: bool = False) -> NetCrossings:
-        """Which segments cross which nets, both ways."""
+    def net_crossings(self, p1: Particle, p2: Particle, rotations, translations, detail: bool = False,
+                      crossing: str = "centreline") -> NetCrossings:
+        """Which branches cross which nets, both ways (``crossing``: centreline or solid wire)."""
         ...
 
 
@@ -282,7 +287,7 @@ def backbone_segments(p: Particle) -> np.ndarray:
 # -- net crossings, shared by the engines --------------------------------------------
 
 
-def _live_triangles(p: Particle) -> tuple[np.ndarray, np.ndarray]:
+def live_net_triangles(p: Particle) -> tuple[np.ndarray, np.ndarray]:
     """Non-degenerate body-frame net triangles and their indices in ``net_triangles``."""
     tris = p.body_net_triangles
     if len(tris) == 0:
@@ -299,30 +304,59 @@ def _extent(points: np.ndarray) -> float:
     return float(np.linalg.norm(points.reshape(-1, 3), axis=1).max()) if points.size else 0.0
 
 
-def net_kernel_arrays(p1: Particle, p2: Particle) -> tuple:
+CROSSINGS = ("centreline", "surface")
+
+
+def branch_radius(p: Particle, crossing: str) -> float:
+    """Radius of ``p``'s branches in the crossing test: 0 for centrelines, d/2 for solid wires.
+
+    Raises
+    ------
+    InputError
+        Unknown crossing rule, or ``surface`` for a particle without a round
+        wire (the capsule form of the solid crossing needs one).
+    """
+    if crossing not in CROSSINGS:
+        raise InputError("model.crossing", f"{crossing!r} is not one of {', '.join(CROSSINGS)}")
+    if crossing == "centreline":
+        return 0.0
+    if not p.is_round:
+        raise InputError("model.crossing", "surface crossings of the capsule kernels need a round cross-section")
+    return 0.5 * float(p.cross_section.a)
+
+
+def net_kernel_arrays(p1: Particle, p2: Particle, crossing: str = "centreline") -> tuple:
     """Arguments of the net-crossing kernels for the pair (p1, p2).
 
-    Returns (segs1, tris1, segs2, tris2, reach_f, reach_b): body segments
-    (m, 2, 3), non-degenerate body net triangles (t, 3, 3) and the two
-    early-out radii, as :func:`~meshstaple._kernels.nets.net_crossing_pose`
-    and :func:`~meshstaple._kernels.nets.net_crossing_flags` take them.
+    Returns (segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f,
+    radius_b): body segments (m, 2, 3), non-degenerate body net triangles
+    (t, 3, 3), the two early-out radii and the radii of the branches of 2 and
+    of 1 (:func:`branch_radius`), as
+    :func:`~meshstaple._kernels.nets.net_crossing_pose` and
+    :func:`~meshstaple._kernels.nets.net_crossing_flags` take them.
     """
     segs1 = p1.body_segments
     segs2 = p2.body_segments
-    tris1 = _live_triangles(p1)[0]
-    tris2 = _live_triangles(p2)[0]
-    return segs1, tris1, segs2, tris2, _extent(segs2) + _extent(tris1), _extent(segs1) + _extent(tris2)
+    tris1 = live_net_triangles(p1)[0]
+    tris2 = live_net_triangles(p2)[0]
+    radius_f = branch_radius(p2, crossing)
+    radius_b = branch_radius(p1, crossing)
+    return (segs1, tris1, segs2, tris2, _extent(segs2) + _extent(tris1) + radius_f,
+            _extent(segs1) + _extent(tris2) + radius_b, radius_f, radius_b)
 
 
-def net_crossings(p1: Particle, p2: Particle, rotations, translations, detail: bool = False) -> NetCrossings:
+def net_crossings(p1: Particle, p2: Particle, rotations, translations, detail: bool = False,
+                  crossing: str = "centreline") -> NetCrossings:
     """Segment-net crossings of k poses, both ways (paper, Sec. 3).
 
-    A segment crosses a net triangle when its end points are strictly on
-    opposite sides of the triangle's plane and it passes through the closed
-    triangle; the test is exact in sign for the posed coordinates. Segments in
-    a net's plane and zero-area triangles never cross (measure zero).
-    Particles without a backbone or without nets simply have nothing to
-    cross with.
+    With ``crossing="centreline"`` a segment crosses a net triangle when its
+    end points are strictly on opposite sides of the triangle's plane and it
+    passes through the closed triangle; the test is exact in sign for the
+    posed coordinates. Segments in a net's plane and zero-area triangles
+    never cross (measure zero). With ``crossing="surface"`` the branch is the
+    solid wire of radius d/2 about the segment: it crosses when it touches or
+    pierces the triangle (segment-triangle distance < d/2). Particles
+    without a backbone or without nets simply have nothing to cross with.
 
     Parameters
     ----------
@@ -331,19 +365,20 @@ def net_crossings(p1: Particle, p2: Particle, rotations, translations, detail: b
     translations : (k, 3) float
     detail : bool
         Also list every crossing (for small k).
+    crossing : {"centreline", "surface"}
 
     Returns
     -------
     NetCrossings
     """
     rot, tr = as_poses(rotations, translations)
-    segs1, tris1, segs2, tris2, reach_f, reach_b = net_kernel_arrays(p1, p2)
-    fwd, bwd = _nets.net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, rot, tr)
+    segs1, tris1, segs2, tris2, reach_f, reach_b, rad_f, rad_b = net_kernel_arrays(p1, p2, crossing)
+    fwd, bwd = _nets.net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, rad_f, rad_b, rot, tr)
     if not detail:
         return NetCrossings(fwd, bwd)
-    idx1 = _live_triangles(p1)[1]
-    idx2 = _live_triangles(p2)[1]
-    fp, fs, ft, fa, bp, bs, bt, ba = _nets.net_crossing_table(segs1, tris1, segs2, tris2, rot, tr)
+    idx1 = live_net_triangles(p1)[1]
+    idx2 = live_net_triangles(p2)[1]
+    fp, fs, ft, fa, bp, bs, bt, ba = _nets.net_crossing_table(segs1, tris1, segs2, tris2, rad_f, rad_b, rot, tr)
     # Forward points: on posed segments of 2. Backward points: on segments of 1.
     a = segs2[fs, 0]
     b = segs2[fs, 1]
