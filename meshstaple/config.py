@@ -191,15 +191,19 @@ _PARTICLE = {
 }
 
 _MODEL = {
-    "orientation": (_choice(("isotropic", "pancake")), "isotropic"),
+    "orientation": (_choice(("isotropic", "pancake", "euler")), "isotropic"),
     "pancake_rule": (_choice(("symmetric", "minimum")), "symmetric"),
     "packing_constant": (_positive, 11.5),
     "outputs": (_outputs, list(OUTPUTS)),
     "sampling_radius": (_optional(_positive), None),
-    "placement_centre": (_choice(("centroid", "box")), "centroid"),
-    "bounce": (_choice(("hemisphere", "reflection_cone")), "hemisphere"),
+    "placement_centre": (_choice(("centroid", "box", "crown", "vertex_mean")), "centroid"),
+    "placement": (_choice(("area", "polar")), "area"),
+    "weighting": (_choice(("throw", "placement")), "throw"),
+    "crossing": (_choice(("centreline", "surface")), "centreline"),
+    "throw_limit": (_choice(("none", "r_ex")), "none"),
+    "bounce": (_choice(("hemisphere", "reflection_cone", "normal_cone")), "hemisphere"),
     "bounce_cone": (_angle, 45.0),
-    "trap": (_choice(("blocked", "corner")), "blocked"),
+    "trap": (_choice(("blocked", "corner", "wedged", "sector")), "blocked"),
 }
 
 _SAMPLING = {
@@ -251,6 +255,10 @@ class ModelSpec:
     outputs: tuple[str, ...] = OUTPUTS
     sampling_radius: float | None = None
     placement_centre: str = "centroid"
+    placement: str = "area"
+    weighting: str = "throw"
+    crossing: str = "centreline"
+    throw_limit: str = "none"
     bounce: str = "hemisphere"
     bounce_cone: float = 45.0
     trap: str = "blocked"

@@ -75,16 +75,13 @@ def test_hand_built_bounces():
 
 def test_stages_run_only_when_needed():
     p = staple()
-    segs, tris = p.body_segments, p.body_net_triangles
-    corners = np.zeros((0, 3))
-    ids = np.zeros(0, dtype=np.int64)
-    args = (corners, ids, segs, tris, 0.035, 0.38, np.zeros(3), chunk_key(1, 0), 5000, 0, np.eye(3)[None].copy(),
-            np.array([[0.0, 0.0, 1.0]]))
-    only_throw = kt.tbt_samples(segs, tris, p.net_ids, *args, False, False, 0, 0.5, 0, 1e-9)
-    assert only_throw[:, 1].sum() > 0 and only_throw[:, 2].sum() == 0 and only_throw[:, 3].sum() == 0
-    full = kt.tbt_samples(segs, tris, p.net_ids, *args, True, True, 0, 0.5, 0, 1e-9)
-    np.testing.assert_array_equal(full[:, :2], only_throw[:, :2])
-    assert (full[:, 3] <= full[:, 2]).all() and (full[:, 2] <= full[:, 1]).all()
+    model = ThrowBounceTangle()
+    only_throw = kt.tbt_samples(*model.kernel_arguments(p, 0.38, ("p_v",)), chunk_key(1, 0), 5000)
+    full = kt.tbt_samples(*model.kernel_arguments(p, 0.38, ("p_t",)), chunk_key(1, 0), 5000)
+    hit, engaged, trapped = (kt.COLUMNS.index(c) for c in ("hit", "engaged", "trapped"))
+    assert only_throw[:, hit].sum() > 0 and only_throw[:, engaged].sum() == 0 and only_throw[:, trapped].sum() == 0
+    np.testing.assert_array_equal(full[:, :hit + 1], only_throw[:, :hit + 1])
+    assert (full[:, trapped] <= full[:, engaged]).all() and (full[:, engaged] <= full[:, hit]).all()
 
 
 def test_one_and_many_directions_agree():

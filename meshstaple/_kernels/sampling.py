@@ -25,6 +25,10 @@ _INV53 = 1.0 / 9007199254740992.0
 ISOTROPIC = 0
 PANCAKE = 1
 FIXED = 2
+EULER = 3
+# Placement modes of a point on a sphere (:func:`sphere_direction`).
+AREA = 0
+POLAR = 1
 
 
 def chunk_key(seed: int, chunk: int, stream: int = 0) -> np.uint64:
@@ -60,6 +64,26 @@ def _yaw_base(yaw, base, out):
         out[2, j] = base[2, j]
 
 
+@nb.njit(inline="always")
+def euler_zyz(u1, u2, u3, out):
+    """R = Rz(2 pi u1) Ry(pi u2) Rz(2 pi u3): Euler angles uniform in their ranges (not Haar), into out."""
+    a = 2.0 * math.pi * u1
+    b = math.pi * u2
+    g = 2.0 * math.pi * u3
+    ca, sa = math.cos(a), math.sin(a)
+    cb, sb = math.cos(b), math.sin(b)
+    cg, sg = math.cos(g), math.sin(g)
+    out[0, 0] = ca * cb * cg - sa * sg
+    out[0, 1] = -ca * cb * sg - sa * cg
+    out[0, 2] = ca * sb
+    out[1, 0] = sa * cb * cg + ca * sg
+    out[1, 1] = -sa * cb * sg + ca * cg
+    out[1, 2] = sa * sb
+    out[2, 0] = -sb * cg
+    out[2, 1] = sb * sg
+    out[2, 2] = cb
+
+
 @nb.njit(cache=True)
 def relative_rotation(mode, u1, u2, u3, bases, out, tmp1, tmp2):
     """Orientation of particle 2 in particle 1's body frame.
@@ -69,10 +93,15 @@ def relative_rotation(mode, u1, u2, u3, bases, out, tmp1, tmp2):
     particle 2) under an independent uniform yaw about the vertical; the
     relative orientation is R1^T R2, and since yaws commute only their
     difference (u3) matters. Fixed: ``bases[0]`` (validation against
-    closed forms at a given relative angle).
+    closed forms at a given relative angle). Euler: the implementation
+    hypothesis of uniform ZYZ Euler angles (:func:`euler_zyz`), which
+    over-weights the poles of the middle angle compared with Haar.
     """
     if mode == ISOTROPIC:
         haar_rotation(u1, u2, u3, out)
+        return
+    if mode == EULER:
+        euler_zyz(u1, u2, u3, out)
         return
     if mode == FIXED:
         for i in range(3):
@@ -96,6 +125,18 @@ def unit_vector(u1, u2):
     s = math.sqrt(max(0.0, 1.0 - z * z))
     phi = 2.0 * math.pi * u2
     return s * math.cos(phi), s * math.sin(phi), z
+
+
+@nb.njit(inline="always")
+def sphere_direction(mode, u1, u2):
+    """Unit vector from two uniforms: area-uniform (AREA, :func:`unit_vector`) or
+    uniform in the spherical angles (POLAR: polar angle pi u1, azimuth 2 pi u2)."""
+    if mode == POLAR:
+        t = math.pi * u1
+        s = math.sin(t)
+        phi = 2.0 * math.pi * u2
+        return s * math.cos(phi), s * math.sin(phi), math.cos(t)
+    return unit_vector(u1, u2)
 
 
 @nb.njit(cache=True, parallel=True)

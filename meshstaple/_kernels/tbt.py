@@ -1,629 +1,552 @@
-"""Throw-bounce-tangle kernels on capsule chains (paper Eqs. 5-7).
+r"""Throw-bounce-tangle kernels on capsule chains (paper Eqs. 5-7), stage by stage.
 
-All motions are translations of particle 2 along a unit direction u by a
-distance s >= 0. For a segment pair (P of particle 1, Q of particle 2) the
-set of s where their centrelines are within rho is an interval, because it is
-the intersection of the line {-s u} with the convex set
-(Q - P) (+) Ball(rho) (a parallelogram thickened by a ball). Likewise the set
-of s where a moving segment crosses a fixed triangle is an interval. Every
-event of the model (first contact, renewed contact, leaving a net) is the
-end point of such intervals, computed in closed form.
+Particle 1 is fixed at the identity of its body frame; particle 2 is posed by
+a rotation r (row-major 9-tuple) and a translation t, and moves only by
+translations s u. The stages, each a function of the pose:
+
+1. **placement** (:func:`placement_pose`): orientation and point on the
+   :math:`R_{ex}` sphere from the counter-based stream;
+2. **placement overlap** (:func:`placement_overlaps`): the capsule overlap
+   test of the engine (:func:`~meshstaple._kernels.overlap.chains_overlap`);
+3. **first contact** (:func:`first_contact`): the engine's exact time of
+   impact (:func:`~meshstaple._kernels.toi.chain_impact`), its contact point
+   and normal (:func:`~meshstaple._kernels.toi.impact_contact`);
+4. **engagement** (:func:`engagement`): the engine's net-crossing test
+   (:func:`~meshstaple._kernels.nets.pose_engagement`), exact for centreline
+   crossings;
+5. **bounce and trap**: a direction of the sector :math:`\Omega_b`
+   (:mod:`~meshstaple._kernels.bounces`) and the trap rule
+   (:mod:`~meshstaple._kernels.traps`), both chosen by their registries.
+
+A second engine implements stages 2-5 on its own geometry; stage 1 and the
+estimator are shared.
+
+The particle's arrays come grouped (:class:`Body`, :class:`Pair`), the
+options too (:class:`Sampling`), and the random numbers of each placement
+follow one layout (:func:`counter_layout`). :func:`tbt_samples` returns one
+row per placement with the columns :data:`COLUMNS`; :func:`tbt_detail`
+returns the same rows and, per followed throw, the sampled pose, direction,
+contact, normal, bounce and outcome (:data:`DETAIL`).
 """
 
 from __future__ import annotations
 
-import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
-from meshstaple._kernels.geometry import segment_segment_closest, segment_segment_dist2
-from meshstaple._kernels.sampling import haar_rotation, relative_rotation, uniform, unit_vector
+from meshstaple._kernels.bounces import bounce_direction
+from meshstaple._kernels.nets import pose_engagement
+from meshstaple._kernels.overlap import chains_overlap, matrix9
+from meshstaple._kernels.sampling import haar_rotation, relative_rotation, sphere_direction, uniform, unit_vector
+from meshstaple._kernels.threads import run_ranges
+from meshstaple._kernels.toi import chain_impact, impact_contact
+from meshstaple._kernels.traps import trap_holds
 
-INF = np.inf
-
-
-@nb.njit(cache=True)
-def _dot(a0, a1, a2, b0, b1, b2):
-    return a0 * b0 + a1 * b1 + a2 * b2
-
-
-@nb.njit(cache=True)
-def _quadratic_interval(a, b, c):
-    """Interval where a s^2 + 2 b s + c <= 0 (a > 0), or (inf, -inf) if empty."""
-    disc = b * b - a * c
-    if disc < 0.0:
-        return INF, -INF
-    sq = math.sqrt(disc)
-    # numerically stable roots
-    q = -(b + math.copysign(sq, b))
-    if q == 0.0:
-        return -sq / a, sq / a
-    r1 = q / a
-    r2 = c / q
-    return min(r1, r2), max(r1, r2)
-
-
-@nb.njit(cache=True)
-def _line_capsule(dx, dy, dz, ax, ay, az, bx, by, bz, rho):
-    """Interval of s with |s d - X| <= rho for some X on segment [a, b] (|d| = 1)."""
-    lo = INF
-    hi = -INF
-    # end balls
-    for k in range(2):
-        cx = ax if k == 0 else bx
-        cy = ay if k == 0 else by
-        cz = az if k == 0 else bz
-        b = -_dot(dx, dy, dz, cx, cy, cz)
-        c = _dot(cx, cy, cz, cx, cy, cz) - rho * rho
-        l, h = _quadratic_interval(1.0, b, c)
-        if l <= h:
-            lo = min(lo, l)
-            hi = max(hi, h)
-    ex = bx - ax
-    ey = by - ay
-    ez = bz - az
-    ee = _dot(ex, ey, ez, ex, ey, ez)
-    if ee <= 0.0:
-        return lo, hi
-    # cylinder: perpendicular distance to the axis line, projection in [0, 1]
-    de = _dot(dx, dy, dz, ex, ey, ez) / ee
-    ae = _dot(ax, ay, az, ex, ey, ez) / ee
-    px = dx - de * ex
-    py = dy - de * ey
-    pz = dz - de * ez
-    qx = -ax + ae * ex
-    qy = -ay + ae * ey
-    qz = -az + ae * ez
-    a2 = _dot(px, py, pz, px, py, pz)
-    b2 = _dot(px, py, pz, qx, qy, qz)
-    c2 = _dot(qx, qy, qz, qx, qy, qz) - rho * rho
-    if a2 <= 1e-300:
-        if c2 > 0.0:
-            return lo, hi
-        cl, ch = -INF, INF
-    else:
-        cl, ch = _quadratic_interval(a2, b2, c2)
-        if cl > ch:
-            return lo, hi
-    # projection t(s) = s de - ae in [0, 1]
-    if de > 0.0:
-        tl, th = ae / de, (1.0 + ae) / de
-    elif de < 0.0:
-        tl, th = (1.0 + ae) / de, ae / de
-    else:
-        if ae > 0.0 or ae < -1.0:
-            return lo, hi
-        tl, th = -INF, INF
-    l = max(cl, tl)
-    h = min(ch, th)
-    if l <= h:
-        lo = min(lo, l)
-        hi = max(hi, h)
-    return lo, hi
-
-
-@nb.njit(cache=True)
-def _clip(lo, hi, k, c):
-    """Intersect [lo, hi] with {s: k s + c >= 0}."""
-    if k > 0.0:
-        lo = max(lo, -c / k)
-    elif k < 0.0:
-        hi = min(hi, -c / k)
-    elif c < 0.0:
-        return INF, -INF
-    return lo, hi
-
-
-@nb.njit(cache=True)
-def pair_interval(p0, p1, q0, q1, ux, uy, uz, rho):
-    """Interval of s >= -inf where dist([p0, p1], [q0, q1] + s u) <= rho.
-
-    Exact: the line {-s u} against the parallelogram M = Q - P thickened by
-    rho, as the union of the slab over M and the capsules on its four edges
-    (their union is convex, so the hull of the pieces' intervals is exact).
-    """
-    dx, dy, dz = -ux, -uy, -uz
-    vx = q0[0] - p0[0]
-    vy = q0[1] - p0[1]
-    vz = q0[2] - p0[2]
-    ax = q1[0] - q0[0]
-    ay = q1[1] - q0[1]
-    az = q1[2] - q0[2]
-    bx = p0[0] - p1[0]
-    by = p0[1] - p1[1]
-    bz = p0[2] - p1[2]
-    lo = INF
-    hi = -INF
-    for e in range(4):
-        if e == 0:
-            sx, sy, sz, tx, ty, tz = vx, vy, vz, vx + ax, vy + ay, vz + az
-        elif e == 1:
-            sx, sy, sz, tx, ty, tz = vx + ax, vy + ay, vz + az, vx + ax + bx, vy + ay + by, vz + az + bz
-        elif e == 2:
-            sx, sy, sz, tx, ty, tz = vx + ax + bx, vy + ay + by, vz + az + bz, vx + bx, vy + by, vz + bz
-        else:
-            sx, sy, sz, tx, ty, tz = vx + bx, vy + by, vz + bz, vx, vy, vz
-        l, h = _line_capsule(dx, dy, dz, sx, sy, sz, tx, ty, tz, rho)
-        if l <= h:
-            lo = min(lo, l)
-            hi = max(hi, h)
-    nx = ay * bz - az * by
-    ny = az * bx - ax * bz
-    nz = ax * by - ay * bx
-    area = math.sqrt(nx * nx + ny * ny + nz * nz)
-    la = math.sqrt(ax * ax + ay * ay + az * az)
-    lb = math.sqrt(bx * bx + by * by + bz * bz)
-    if area > 1e-12 * la * lb and area > 0.0:
-        nx /= area
-        ny /= area
-        nz /= area
-        # slab |n . (s d - v)| <= rho
-        nd = _dot(nx, ny, nz, dx, dy, dz)
-        nv = _dot(nx, ny, nz, vx, vy, vz)
-        l, h = -INF, INF
-        l, h = _clip(l, h, -nd, rho + nv)
-        l, h = _clip(l, h, nd, rho - nv)
-        # inside the parallelogram: dual coordinates alpha, beta in [0, 1]
-        # alpha* = (b x n) / ((b x n) . a), beta* = (n x a) / ((n x a) . b)
-        cx = by * nz - bz * ny
-        cy = bz * nx - bx * nz
-        cz = bx * ny - by * nx
-        ca = _dot(cx, cy, cz, ax, ay, az)
-        fx = ny * az - nz * ay
-        fy = nz * ax - nx * az
-        fz = nx * ay - ny * ax
-        fb = _dot(fx, fy, fz, bx, by, bz)
-        al = _dot(cx, cy, cz, dx, dy, dz) / ca
-        a0 = -_dot(cx, cy, cz, vx, vy, vz) / ca
-        bl = _dot(fx, fy, fz, dx, dy, dz) / fb
-        b0 = -_dot(fx, fy, fz, vx, vy, vz) / fb
-        l, h = _clip(l, h, al, a0)
-        l, h = _clip(l, h, -al, 1.0 - a0)
-        l, h = _clip(l, h, bl, b0)
-        l, h = _clip(l, h, -bl, 1.0 - b0)
-        if l <= h:
-            lo = min(lo, l)
-            hi = max(hi, h)
-    return lo, hi
-
-
-@nb.njit(cache=True)
-def crossing_interval(p0, p1, ux, uy, uz, tri):
-    """Interval of s where segment [p0, p1] + s u crosses triangle ``tri`` (3, 3).
-
-    Degenerate triangles and segments parallel to the triangle's plane never
-    cross (the coplanar case has measure zero).
-    """
-    e1x = tri[1, 0] - tri[0, 0]
-    e1y = tri[1, 1] - tri[0, 1]
-    e1z = tri[1, 2] - tri[0, 2]
-    e2x = tri[2, 0] - tri[0, 0]
-    e2y = tri[2, 1] - tri[0, 1]
-    e2z = tri[2, 2] - tri[0, 2]
-    mx = e1y * e2z - e1z * e2y
-    my = e1z * e2x - e1x * e2z
-    mz = e1x * e2y - e1y * e2x
-    mm = _dot(mx, my, mz, mx, my, mz)
-    l1 = _dot(e1x, e1y, e1z, e1x, e1y, e1z)
-    l2 = _dot(e2x, e2y, e2z, e2x, e2y, e2z)
-    if mm <= 1e-24 * l1 * l2 or mm == 0.0:
-        return INF, -INF
-    ex = p1[0] - p0[0]
-    ey = p1[1] - p0[1]
-    ez = p1[2] - p0[2]
-    me = _dot(mx, my, mz, ex, ey, ez)
-    le = _dot(ex, ey, ez, ex, ey, ez)
-    if me * me <= 1e-24 * mm * le or me == 0.0:
-        return INF, -INF
-    mu = _dot(mx, my, mz, ux, uy, uz)
-    g = _dot(mx, my, mz, tri[0, 0] - p0[0], tri[0, 1] - p0[1], tri[0, 2] - p0[2])
-    # segment parameter on the plane: t(s) = (g - s mu) / me, in [0, 1]
-    t0 = g / me
-    t1 = -mu / me
-    lo, hi = -INF, INF
-    lo, hi = _clip(lo, hi, t1, t0)
-    lo, hi = _clip(lo, hi, -t1, 1.0 - t0)
-    # crossing point y(s) = p0 + t(s) e + s u - c0 = y0 + s y1
-    y0x = p0[0] + t0 * ex - tri[0, 0]
-    y0y = p0[1] + t0 * ey - tri[0, 1]
-    y0z = p0[2] + t0 * ez - tri[0, 2]
-    y1x = t1 * ex + ux
-    y1y = t1 * ey + uy
-    y1z = t1 * ez + uz
-    # barycentric duals: f1 = (e2 x m) / ((e2 x m) . e1), f2 = (m x e1) / ((m x e1) . e2)
-    f1x = e2y * mz - e2z * my
-    f1y = e2z * mx - e2x * mz
-    f1z = e2x * my - e2y * mx
-    d1 = _dot(f1x, f1y, f1z, e1x, e1y, e1z)
-    f2x = my * e1z - mz * e1y
-    f2y = mz * e1x - mx * e1z
-    f2z = mx * e1y - my * e1x
-    d2 = _dot(f2x, f2y, f2z, e2x, e2y, e2z)
-    a0 = _dot(f1x, f1y, f1z, y0x, y0y, y0z) / d1
-    a1 = _dot(f1x, f1y, f1z, y1x, y1y, y1z) / d1
-    b0 = _dot(f2x, f2y, f2z, y0x, y0y, y0z) / d2
-    b1 = _dot(f2x, f2y, f2z, y1x, y1y, y1z) / d2
-    lo, hi = _clip(lo, hi, a1, a0)
-    lo, hi = _clip(lo, hi, b1, b0)
-    lo, hi = _clip(lo, hi, -(a1 + b1), 1.0 - a0 - b0)
-    return lo, hi
-
-
-@nb.njit(cache=True)
-def crossing_point(p0, p1, tri, out):
-    """Point where static segment [p0, p1] meets the plane of ``tri`` (assumes it crosses)."""
-    e1x = tri[1, 0] - tri[0, 0]
-    e1y = tri[1, 1] - tri[0, 1]
-    e1z = tri[1, 2] - tri[0, 2]
-    e2x = tri[2, 0] - tri[0, 0]
-    e2y = tri[2, 1] - tri[0, 1]
-    e2z = tri[2, 2] - tri[0, 2]
-    mx = e1y * e2z - e1z * e2y
-    my = e1z * e2x - e1x * e2z
-    mz = e1x * e2y - e1y * e2x
-    ex = p1[0] - p0[0]
-    ey = p1[1] - p0[1]
-    ez = p1[2] - p0[2]
-    t = _dot(mx, my, mz, tri[0, 0] - p0[0], tri[0, 1] - p0[1], tri[0, 2] - p0[2]) / _dot(mx, my, mz, ex, ey, ez)
-    out[0] = p0[0] + t * ex
-    out[1] = p0[1] + t * ey
-    out[2] = p0[2] + t * ez
-    return mx, my, mz
-
+__all__ = [
+    "Body", "Pair", "Layout", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
+    "stage_block", "trap_block", "tbt_samples", "tbt_detail", "overlaps_at", "throw_distances", "engaged_at", "traps_at",
+]
 
 BLOCK = 64
-COLUMNS = 4  # accepted, hit fraction, engaged fraction, trapped fraction
+
+# -- grouped inputs ------------------------------------------------------------------
 
 
-@nb.njit(cache=True)
-def _first_contact(segs1, rot2, x, ux, uy, uz, rho, qa, qb):
-    """Distance to first contact along u and the pair that makes it (inf, -1, -1 on a miss)."""
-    best = INF
-    bk = -1
-    bl = -1
-    for l in range(rot2.shape[0]):
-        for i in range(3):
-            qa[i] = rot2[l, 0, i] + x[i]
-            qb[i] = rot2[l, 1, i] + x[i]
-        for k in range(segs1.shape[0]):
-            lo, hi = pair_interval(segs1[k, 0], segs1[k, 1], qa, qb, ux, uy, uz, rho)
-            if hi < 0.0 or lo > hi:
-                continue
-            s = max(lo, 0.0)
-            if s < best:
-                best = s
-                bk = k
-                bl = l
-    return best, bk, bl
+class Body(NamedTuple):
+    """One particle's body-frame arrays.
 
-
-@nb.njit(cache=True)
-def _overlaps(segs1, rot2, x, rho, qa, qb):
-    rho2 = rho * rho
-    for l in range(rot2.shape[0]):
-        for i in range(3):
-            qa[i] = rot2[l, 0, i] + x[i]
-            qb[i] = rot2[l, 1, i] + x[i]
-        for k in range(segs1.shape[0]):
-            if segment_segment_dist2(segs1[k, 0], segs1[k, 1], qa, qb) <= rho2:
-                return True
-    return False
-
-
-@nb.njit(cache=True)
-def _translate(src, x, out):
-    for a in range(src.shape[0]):
-        for b in range(src.shape[1]):
-            for i in range(3):
-                out[a, b, i] = src[a, b, i] + x[i]
-
-
-@nb.njit(cache=True)
-def _engaged(segs1, tris1, segs2c, tris2c, ux, uy, uz):
-    """Reciprocal catch-net test (Sec. 3): (i) a branch of 2 crosses a net of 1
-    and (ii) a branch of 1 crosses a net of 2. Returns (engaged, segment of 2,
-    triangle of 1) of the first forward crossing."""
-    fl = -1
-    ft = -1
-    for l in range(segs2c.shape[0]):
-        for t in range(tris1.shape[0]):
-            lo, hi = crossing_interval(segs2c[l, 0], segs2c[l, 1], ux, uy, uz, tris1[t])
-            if lo <= 0.0 <= hi:
-                fl = l
-                ft = t
-                break
-        if fl >= 0:
-            break
-    if fl < 0:
-        return False, -1, -1
-    for k in range(segs1.shape[0]):
-        for t in range(tris2c.shape[0]):
-            lo, hi = crossing_interval(segs1[k, 0], segs1[k, 1], -ux, -uy, -uz, tris2c[t])
-            if lo <= 0.0 <= hi:
-                return True, fl, ft
-    return False, fl, ft
-
-
-@nb.njit(cache=True)
-def _coverage_end(los, his, count, eps):
-    """End of the union of intervals that covers s = 0 (0 if none does)."""
-    cur = -INF
-    for j in range(count):
-        if los[j] <= eps and his[j] >= -eps:
-            cur = max(cur, his[j])
-    if cur == -INF:
-        return 0.0
-    changed = True
-    while changed:
-        changed = False
-        for j in range(count):
-            if los[j] <= cur + eps and his[j] > cur:
-                cur = his[j]
-                changed = True
-    return cur
-
-
-@nb.njit(cache=True)
-def _blocked(segs1, tris1, segs2c, tris2c, bx, by, bz, rho, eps, qa, qb, los, his):
-    """Trap test 'blocked': moving along b, particle 2 meets particle 1 again
-    before the reciprocal engagement is lost."""
-    recontact = INF
-    for l in range(segs2c.shape[0]):
-        for k in range(segs1.shape[0]):
-            lo, hi = pair_interval(segs1[k, 0], segs1[k, 1], segs2c[l, 0], segs2c[l, 1], bx, by, bz, rho)
-            if lo > hi or hi <= eps:
-                continue
-            recontact = min(recontact, max(lo, 0.0))
-    if recontact == INF:
-        return False
-    count = 0
-    for l in range(segs2c.shape[0]):
-        for t in range(tris1.shape[0]):
-            lo, hi = crossing_interval(segs2c[l, 0], segs2c[l, 1], bx, by, bz, tris1[t])
-            if lo <= hi:
-                los[count] = lo
-                his[count] = hi
-                count += 1
-    escape = _coverage_end(los, his, count, eps)
-    count = 0
-    for k in range(segs1.shape[0]):
-        for t in range(tris2c.shape[0]):
-            lo, hi = crossing_interval(segs1[k, 0], segs1[k, 1], -bx, -by, -bz, tris2c[t])
-            if lo <= hi:
-                los[count] = lo
-                his[count] = hi
-                count += 1
-    escape = min(escape, _coverage_end(los, his, count, eps))
-    return recontact < escape
-
-
-@nb.njit(cache=True)
-def _toward_corner(segs2c, l, tris1, t, tri_net1, corners1, corner_net1, bx, by, bz, point):
-    """Trap test 'corner': moving along b, the point where branch l of particle 2
-    crosses net triangle t of particle 1 moves toward the nearest enclosed
-    corner of that net."""
-    mx, my, mz = crossing_point(segs2c[l, 0], segs2c[l, 1], tris1[t], point)
-    net = tri_net1[t]
-    best = INF
-    cx = 0.0
-    cy = 0.0
-    cz = 0.0
-    for c in range(corners1.shape[0]):
-        if corner_net1[c] != net:
-            continue
-        d2 = (corners1[c, 0] - point[0]) ** 2 + (corners1[c, 1] - point[1]) ** 2 + (corners1[c, 2] - point[2]) ** 2
-        if d2 < best:
-            best = d2
-            cx, cy, cz = corners1[c, 0], corners1[c, 1], corners1[c, 2]
-    if best == INF:
-        return False
-    ex = segs2c[l, 1, 0] - segs2c[l, 0, 0]
-    ey = segs2c[l, 1, 1] - segs2c[l, 0, 1]
-    ez = segs2c[l, 1, 2] - segs2c[l, 0, 2]
-    f = _dot(mx, my, mz, bx, by, bz) / _dot(mx, my, mz, ex, ey, ez)
-    vx = bx - f * ex
-    vy = by - f * ey
-    vz = bz - f * ez
-    return _dot(vx, vy, vz, cx - point[0], cy - point[1], cz - point[2]) > 0.0
-
-
-@nb.njit(cache=True)
-def _bounce_direction(key, c, nx, ny, nz, ux, uy, uz, bounce_mode, cone_cos):
-    """A uniform direction of the bounce sector Omega_b (see docs/model.md)."""
-    if bounce_mode == 0:
-        bx, by, bz = unit_vector(uniform(key, c), uniform(key, c + np.uint64(1)))
-        if _dot(bx, by, bz, nx, ny, nz) < 0.0:
-            bx, by, bz = -bx, -by, -bz
-        return bx, by, bz
-    # cone about the mirror reflection of the throw direction, within the hemisphere
-    un = _dot(ux, uy, uz, nx, ny, nz)
-    rx = ux - 2.0 * un * nx
-    ry = uy - 2.0 * un * ny
-    rz = uz - 2.0 * un * nz
-    if abs(rx) < 0.9:
-        px, py, pz = 0.0, -rz, ry
-    else:
-        px, py, pz = rz, 0.0, -rx
-    pn = math.sqrt(px * px + py * py + pz * pz)
-    px /= pn
-    py /= pn
-    pz /= pn
-    qx = ry * pz - rz * py
-    qy = rz * px - rx * pz
-    qz = rx * py - ry * px
-    for attempt in range(64):
-        a = uniform(key, c + np.uint64(2 * attempt))
-        b = uniform(key, c + np.uint64(2 * attempt + 1))
-        ca = 1.0 - a * (1.0 - cone_cos)
-        sa = math.sqrt(max(0.0, 1.0 - ca * ca))
-        ph = 2.0 * math.pi * b
-        bx = ca * rx + sa * (math.cos(ph) * px + math.sin(ph) * qx)
-        by = ca * ry + sa * (math.cos(ph) * py + math.sin(ph) * qy)
-        bz = ca * rz + sa * (math.cos(ph) * pz + math.sin(ph) * qz)
-        if _dot(bx, by, bz, nx, ny, nz) >= 0.0:
-            return bx, by, bz
-    return rx, ry, rz
-
-
-@nb.njit(cache=True, parallel=True)
-def tbt_samples(segs1, tris1, tri_net1, corners1, corner_net1, segs2, tris2, rho, r_ex, centre, key, n, mode,
-                bases, directions, need_engage, need_bounce, bounce_mode, cone_cos, trap_mode, eps):
-    """Throw-bounce-tangle samples: one row per placement.
-
-    For each placement: particle 2 at a random orientation, its placement
-    centre (``centre`` in its body frame) on the sphere of radius r_ex about
-    particle 1's; rejected (row of zeros) if it overlaps.
-    Otherwise K = len(directions) throw directions (the rows of ``directions``
-    turned by a random rotation; K = 1 gives one uniform direction) are
-    followed to first contact. Columns: accepted, fraction of directions that
-    hit (Omega_v / 4 pi), that engage (Omega_e / 4 pi), and that engage and
-    are trapped by a bounce drawn in Omega_b (Omega_e Omega_t / Omega_b / 4 pi).
+    segs : (m, 2, 3) float, backbone segments; spheres : (m, 5) float, their
+    bounding spheres (:func:`~meshstaple._kernels.overlap.segment_spheres`);
+    tris : (t, 3, 3) float, non-degenerate net triangles; tri_net : (t,) int,
+    their nets; corners : (c, 3) float, enclosed net corners; corner_net :
+    (c,) int; corner_edges : (c, 2) int, the backbone segments that bound each
+    corner (-1 for none); radius : capsule radius d/2 [length]; bounding :
+    bounding radius of the solid [length].
     """
-    K = directions.shape[0]
-    ndim = 8 + K * (2 if bounce_mode == 0 else 128)
-    out = np.zeros((n, COLUMNS))
-    nblocks = (n + BLOCK - 1) // BLOCK
-    m1 = segs1.shape[0]
-    m2 = segs2.shape[0]
-    for blk in nb.prange(nblocks):
-        R = np.empty((3, 3))
-        D = np.empty((3, 3))
-        t1 = np.empty((3, 3))
-        t2 = np.empty((3, 3))
-        rot2 = np.empty(segs2.shape)
-        rtri2 = np.empty(tris2.shape)
-        segs2c = np.empty(segs2.shape)
-        tris2c = np.empty(tris2.shape)
-        x = np.empty(3)
-        xc = np.empty(3)
-        qa = np.empty(3)
-        qb = np.empty(3)
-        point = np.empty(3)
-        nint = max(m2 * tris1.shape[0], m1 * tris2.shape[0]) + 1
-        los = np.empty(nint)
-        his = np.empty(nint)
-        for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
-            c = np.uint64(i) * np.uint64(ndim)
-            relative_rotation(mode, uniform(key, c), uniform(key, c + np.uint64(1)),
-                              uniform(key, c + np.uint64(2)), bases, R, t1, t2)
-            px, py, pz = unit_vector(uniform(key, c + np.uint64(3)), uniform(key, c + np.uint64(4)))
-            x[0] = r_ex * px
-            x[1] = r_ex * py
-            x[2] = r_ex * pz
-            for j in range(3):
-                x[j] += centre[j] - (R[j, 0] * centre[0] + R[j, 1] * centre[1] + R[j, 2] * centre[2])
-            for l in range(m2):
-                for e in range(2):
-                    for j in range(3):
-                        rot2[l, e, j] = R[j, 0] * segs2[l, e, 0] + R[j, 1] * segs2[l, e, 1] + R[j, 2] * segs2[l, e, 2]
-            if _overlaps(segs1, rot2, x, rho, qa, qb):
-                continue
-            out[i, 0] = 1.0
-            for t in range(tris2.shape[0]):
-                for v in range(3):
-                    for j in range(3):
-                        rtri2[t, v, j] = R[j, 0] * tris2[t, v, 0] + R[j, 1] * tris2[t, v, 1] + R[j, 2] * tris2[t, v, 2]
-            if K == 1:
-                d0, d1, d2 = unit_vector(uniform(key, c + np.uint64(5)), uniform(key, c + np.uint64(6)))
-            else:
-                haar_rotation(uniform(key, c + np.uint64(5)), uniform(key, c + np.uint64(6)),
-                              uniform(key, c + np.uint64(7)), D)
-            hits = 0
-            engaged = 0
-            trapped = 0
-            for j in range(K):
-                if K > 1:
-                    d0 = D[0, 0] * directions[j, 0] + D[0, 1] * directions[j, 1] + D[0, 2] * directions[j, 2]
-                    d1 = D[1, 0] * directions[j, 0] + D[1, 1] * directions[j, 1] + D[1, 2] * directions[j, 2]
-                    d2 = D[2, 0] * directions[j, 0] + D[2, 1] * directions[j, 1] + D[2, 2] * directions[j, 2]
-                s, bk, bl = _first_contact(segs1, rot2, x, d0, d1, d2, rho, qa, qb)
-                if bk < 0:
-                    continue
-                hits += 1
-                if not need_engage:
-                    continue
-                xc[0] = x[0] + s * d0
-                xc[1] = x[1] + s * d1
-                xc[2] = x[2] + s * d2
-                _translate(rot2, xc, segs2c)
-                _translate(rtri2, xc, tris2c)
-                ok, fl, ft = _engaged(segs1, tris1, segs2c, tris2c, d0, d1, d2)
-                if not ok:
-                    continue
+
+    segs: np.ndarray
+    spheres: np.ndarray
+    tris: np.ndarray
+    tri_net: np.ndarray
+    corners: np.ndarray
+    corner_net: np.ndarray
+    corner_edges: np.ndarray
+    radius: float
+    bounding: float
+
+
+class Pair(NamedTuple):
+    """Two bodies and what their pair tests share.
+
+    rho : r1 + r2; reach : sum of bounding radii; tau2 : (m1, m2) prism
+    thresholds (:func:`~meshstaple._kernels.toi.pair_thresholds`); reach_f,
+    reach_b : net-crossing early-out radii; radius_f, radius_b : radii of the
+    branches of 2 and of 1 in the crossing test (0: centreline); eps :
+    tolerance of "moving apart" and of joining crossing intervals [length].
+    """
+
+    one: Body
+    two: Body
+    rho: float
+    reach: float
+    tau2: np.ndarray
+    reach_f: float
+    reach_b: float
+    radius_f: float
+    radius_b: float
+    eps: float
+
+
+class Layout(NamedTuple):
+    """Where the uniforms of placement i live.
+
+    Counter ``i * stride + offset``, the offsets in order: ``ROTATION`` (3
+    uniforms, the relative rotation), ``PLACEMENT`` (2, the point on the
+    sphere), ``THROW`` (2 for K = 1, the throw direction; 3 for K > 1, the
+    rotation of the direction set), then ``bounce`` + j ``bounce_width`` for
+    the bounce of throw j. The extra director draws of the placement
+    weighting (2 uniforms each) live apart, from counter ``director + i *
+    director_stride``, so that both weightings draw the same placements and
+    throws.
+    """
+
+    stride: int
+    bounce: int
+    bounce_width: int
+    director: int
+    director_stride: int
+
+
+ROTATION = 0
+PLACEMENT = 3
+THROW = 5
+BOUNCE = 8
+# Start of the director draws: 2^62 counters away from any placement's own.
+DIRECTOR = 2 ** 62
+
+
+def counter_layout(directions: int, bounce_width: int, director_draws: int = 0) -> Layout:
+    """The counter layout of a run (the only place it is defined).
+
+    Parameters
+    ----------
+    directions : int
+        K, throws per placement.
+    bounce_width : int
+        Uniforms of one bounce draw (the bounce rule's ``uniforms``).
+    director_draws : int
+        Extra director draws per placement (placement weighting).
+    """
+    return Layout(BOUNCE + directions * bounce_width, BOUNCE, bounce_width, DIRECTOR, 2 * director_draws)
+
+
+WEIGHTINGS = ("throw", "placement")
+THROW_WEIGHTED = 0
+PLACEMENT_WEIGHTED = 1
+
+
+class Sampling(NamedTuple):
+    """Options of the sampler.
+
+    r_ex : placement radius [length]; centre : (3,) float, the point of each
+    particle the placement sphere joins (body frame); orientation, bases :
+    :func:`~meshstaple._kernels.sampling.relative_rotation` mode and rests;
+    placement : :func:`~meshstaple._kernels.sampling.sphere_direction` mode;
+    directions : (K, 3) float, the throw set (K = 1: one uniform direction);
+    weighting : index into :data:`WEIGHTINGS`; throw_limit : longest throw
+    that counts as a hit [length] (inf: none); draws : director draws of the
+    placement weighting; need_engage, need_bounce : which stages run; layout :
+    :class:`Layout`.
+    """
+
+    r_ex: float
+    centre: np.ndarray
+    orientation: int
+    bases: np.ndarray
+    placement: int
+    directions: np.ndarray
+    weighting: int
+    throw_limit: float
+    draws: int
+    need_engage: bool
+    need_bounce: bool
+    layout: Layout
+
+
+# -- output columns --------------------------------------------------------------------
+
+COLUMNS = ("accepted", "hit", "directed", "engaged", "trapped", "undirected")
+"""Per placement: accepted (did not overlap); hit, the fraction of its K throws
+that hit (Omega_v / 4 pi); directed, the weight of its directors (throw
+weighting: the hits, each throw that hits is a director; placement weighting:
+1, one director per placement); engaged and trapped, of its directors; and
+undirected, 1 when the placement weighting found no director in its draws."""
+ACCEPTED, HIT, DIRECTED, ENGAGED, TRAPPED, UNDIRECTED = range(len(COLUMNS))
+
+DETAIL = ("placement", "direction", "accepted", "hit", "engaged", "trapped",
+          "r00", "r01", "r02", "r10", "r11", "r12", "r20", "r21", "r22", "x", "y", "z", "ux", "uy", "uz",
+          "distance", "px", "py", "pz", "nx", "ny", "nz", "bx", "by", "bz")
+"""Per followed throw: placement index, throw index (-1 for the director of
+the placement weighting), outcome flags, rotation, position at placement,
+direction, distance to contact, contact point on particle 1, normal (1 to 2)
+and bounce direction; NaN where a stage did not run."""
+_D_POSE = 6
+_D_DIR = 18
+_D_CONTACT = 21
+
+
+# -- the stages ---------------------------------------------------------------------------
+
+
+@nb.njit(cache=True)
+def placement_pose(i, key, smp, rot, tmp1, tmp2):
+    """Stage 1: base counter c, rotation r (9-tuple, also in ``rot``) and translation t of placement i.
+
+    The placement centre of particle 2 (``R centre + t``) lies on the sphere of
+    radius r_ex about particle 1's (``centre``).
+    """
+    c = np.uint64(i) * np.uint64(smp.layout.stride)
+    relative_rotation(smp.orientation, uniform(key, c + np.uint64(ROTATION)),
+                      uniform(key, c + np.uint64(ROTATION + 1)), uniform(key, c + np.uint64(ROTATION + 2)),
+                      smp.bases, rot, tmp1, tmp2)
+    px, py, pz = sphere_direction(smp.placement, uniform(key, c + np.uint64(PLACEMENT)),
+                                  uniform(key, c + np.uint64(PLACEMENT + 1)))
+    k = smp.centre
+    tx = smp.r_ex * px + (k[0] - (rot[0, 0] * k[0] + rot[0, 1] * k[1] + rot[0, 2] * k[2]))
+    ty = smp.r_ex * py + (k[1] - (rot[1, 0] * k[0] + rot[1, 1] * k[1] + rot[1, 2] * k[2]))
+    tz = smp.r_ex * pz + (k[2] - (rot[2, 0] * k[0] + rot[2, 1] * k[1] + rot[2, 2] * k[2]))
+    return c, matrix9(rot), tx, ty, tz
+
+
+@nb.njit(inline="always")
+def placement_overlaps(pair, r, tx, ty, tz):
+    """Stage 2: do the particles overlap at this pose (centreline distance < rho)?"""
+    return chains_overlap(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, r, tx, ty, tz,
+                          pair.rho, pair.reach)
+
+
+@nb.njit(inline="always")
+def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit):
+    """Stage 3: (s, i, j), the translation along u to first contact and the touching segment pair.
+
+    (inf, -1, -1) on a miss or when the contact lies beyond ``limit``.
+    """
+    s, i, j = chain_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
+                           tx, ty, tz, ux, uy, uz, pair.rho, pair.reach)
+    if i < 0 or s > limit:
+        return np.inf, -1, -1
+    return s, i, j
+
+
+@nb.njit(inline="always")
+def engagement(pair, r, tx, ty, tz):
+    """Stage 4: (segment, triangle, tau, engaged) of the pose: the first forward crossing and the verdict."""
+    fs, ft, fa, backward = pose_engagement(pair.one.segs, pair.one.tris, pair.two.segs, pair.two.tris,
+                                           pair.reach_f, pair.reach_b, pair.radius_f, pair.radius_b, r, tx, ty, tz)
+    return fs, ft, fa, fs >= 0 and backward
+
+
+@nb.njit(inline="always")
+def _throw_direction(smp, key, c, j, rot):
+    """Throw direction j of the placement with base counter c (``rot`` holds the set's rotation)."""
+    if smp.directions.shape[0] == 1:
+        return unit_vector(uniform(key, c + np.uint64(THROW)), uniform(key, c + np.uint64(THROW + 1)))
+    d = smp.directions[j]
+    return (rot[0, 0] * d[0] + rot[0, 1] * d[1] + rot[0, 2] * d[2],
+            rot[1, 0] * d[0] + rot[1, 1] * d[1] + rot[1, 2] * d[2],
+            rot[2, 0] * d[0] + rot[2, 1] * d[1] + rot[2, 2] * d[2])
+
+
+# An engaged contact waiting for its bounce: the pose at contact (rotation, translation), the
+# throw direction, the contact normal and the first forward crossing's parameter ...
+_C_ROT, _C_T, _C_U, _C_N, _C_TAU, _C_WIDTH = 0, 9, 12, 15, 18, 19
+# ... and its throw index, forward crossing (segment of 2, triangle of 1), and detail row (-1: none).
+_I_THROW, _I_SEG, _I_TRI, _I_ROW = 0, 1, 2, 3
+
+
+@nb.njit(inline="always")
+def _put3(row, at, a, b, c):
+    row[at] = a
+    row[at + 1] = b
+    row[at + 2] = c
+
+
+@nb.njit(cache=True)
+def _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, i, j, throw, contact, ints, row, drow):
+    """Stage 4 of a throw that hits. If engaged and a bounce is needed, store the contact; True if engaged."""
+    cx = tx + s * ux
+    cy = ty + s * uy
+    cz = tz + s * uz
+    fs, ft, fa, engaged = engagement(pair, r, cx, cy, cz)
+    record = row.shape[0] > 0
+    if not (record or (engaged and smp.need_bounce)):
+        return engaged
+    px, py, pz, nx, ny, nz = impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, i, j,
+                                            pair.one.radius)
+    if record:
+        row[4] = 1.0 if engaged else 0.0
+        _put3(row, _D_CONTACT + 1, px, py, pz)
+        _put3(row, _D_CONTACT + 4, nx, ny, nz)
+    if engaged and smp.need_bounce:
+        for k in range(9):
+            contact[_C_ROT + k] = r[k]
+        _put3(contact, _C_T, cx, cy, cz)
+        _put3(contact, _C_U, ux, uy, uz)
+        _put3(contact, _C_N, nx, ny, nz)
+        contact[_C_TAU] = fa
+        ints[_I_THROW] = throw
+        ints[_I_SEG] = fs
+        ints[_I_TRI] = ft
+        ints[_I_ROW] = drow
+    return engaged
+
+
+@nb.njit(inline="always")
+def _start_row(row, i, j, accepted, r, tx, ty, tz):
+    row[0] = i
+    row[1] = j
+    row[2] = 1.0 if accepted else 0.0
+    for k in range(9):
+        row[_D_POSE + k] = r[k]
+    _put3(row, _D_POSE + 9, tx, ty, tz)
+
+
+@nb.njit(inline="always")
+def _throw_row(row, ux, uy, uz, s, hit):
+    if row.shape[0] == 0:
+        return
+    row[3] = 1.0 if hit else 0.0
+    _put3(row, _D_DIR, ux, uy, uz)
+    row[_D_CONTACT] = s
+
+
+@nb.njit(cache=True)
+def sample_placement(i, key, pair, smp, rot, tmp1, tmp2, dset, out, contacts, ints, detail):
+    """Stages 1-4 of placement i.
+
+    Fills its row ``out`` (:data:`COLUMNS`, all but ``trapped``), stores the
+    engaged contacts that wait for a bounce in ``contacts`` (K, 19) and
+    ``ints`` (K, 4), and, if ``detail`` has rows, those. Returns the number
+    of stored contacts. Independent of the bounce and trap rules, so that a
+    new rule compiles only :func:`bounce_and_trap` and the loops around it.
+    """
+    c, r, tx, ty, tz = placement_pose(i, key, smp, rot, tmp1, tmp2)
+    overlap = placement_overlaps(pair, r, tx, ty, tz)
+    for d in range(detail.shape[0]):
+        _start_row(detail[d], i, d if smp.weighting == THROW_WEIGHTED else -1, not overlap, r, tx, ty, tz)
+    if overlap:
+        return 0
+    out[ACCEPTED] = 1.0
+    K = smp.directions.shape[0]
+    if K > 1:
+        haar_rotation(uniform(key, c + np.uint64(THROW)), uniform(key, c + np.uint64(THROW + 1)),
+                      uniform(key, c + np.uint64(THROW + 2)), dset)
+    none = np.empty(0)
+    throw_weighted = smp.weighting == THROW_WEIGHTED
+    hits = 0
+    engaged = 0
+    stored = 0
+    s0 = np.inf
+    i0 = -1
+    j0 = -1
+    for j in range(K):
+        ux, uy, uz = _throw_direction(smp, key, c, j, dset)
+        s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+        row = detail[j] if throw_weighted and detail.shape[0] > 0 else none
+        _throw_row(row, ux, uy, uz, s, a >= 0)
+        if j == 0:
+            s0, i0, j0 = s, a, b
+        if a < 0:
+            continue
+        hits += 1
+        if throw_weighted and smp.need_engage:
+            drow = j if row.shape[0] > 0 else -1
+            if _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, j, contacts[stored], ints[stored], row, drow):
                 engaged += 1
-                if not need_bounce:
-                    continue
-                sa, sb, _ = segment_segment_closest(segs1[bk, 0], segs1[bk, 1], segs2c[bl, 0], segs2c[bl, 1])
-                nx = ny = nz = 0.0
-                for j2 in range(3):
-                    c1 = segs1[bk, 0, j2] + sa * (segs1[bk, 1, j2] - segs1[bk, 0, j2])
-                    c2 = segs2c[bl, 0, j2] + sb * (segs2c[bl, 1, j2] - segs2c[bl, 0, j2])
-                    if j2 == 0:
-                        nx = c2 - c1
-                    elif j2 == 1:
-                        ny = c2 - c1
-                    else:
-                        nz = c2 - c1
-                nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-                nx /= nn
-                ny /= nn
-                nz /= nn
-                cb = c + np.uint64(8 + j * (2 if bounce_mode == 0 else 128))
-                bx, by, bz = _bounce_direction(key, cb, nx, ny, nz, d0, d1, d2, bounce_mode, cone_cos)
-                if trap_mode == 0:
-                    if _blocked(segs1, tris1, segs2c, tris2c, bx, by, bz, rho, eps, qa, qb, los, his):
-                        trapped += 1
-                elif _toward_corner(segs2c, fl, tris1, ft, tri_net1, corners1, corner_net1, bx, by, bz, point):
-                    trapped += 1
-            out[i, 1] = hits / K
-            out[i, 2] = engaged / K
-            out[i, 3] = trapped / K
+                if smp.need_bounce:
+                    stored += 1
+    out[HIT] = hits / K
+    if throw_weighted:
+        out[DIRECTED] = hits / K
+        out[ENGAGED] = engaged / K
+        return stored
+    # Placement weighting: one director per placement, uniform in Omega_v (draws until one hits).
+    out[DIRECTED] = 1.0
+    if not smp.need_engage:
+        return 0
+    row = detail[0] if detail.shape[0] > 0 else none
+    first = 1 if K == 1 else 0
+    for k in range(smp.draws):
+        if k == 0 and first == 1:
+            ux, uy, uz = _throw_direction(smp, key, c, 0, dset)
+            s, a, b = s0, i0, j0
+        else:
+            cd = (np.uint64(smp.layout.director) + np.uint64(i) * np.uint64(smp.layout.director_stride)
+                  + np.uint64(2 * (k - first)))
+            ux, uy, uz = unit_vector(uniform(key, cd), uniform(key, cd + np.uint64(1)))
+            s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+        if a < 0:
+            continue
+        _throw_row(row, ux, uy, uz, s, True)
+        e = _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, 0, contacts[0], ints[0], row,
+                    0 if row.shape[0] > 0 else -1)
+        out[ENGAGED] = 1.0 if e else 0.0
+        return 1 if e and smp.need_bounce else 0
+    out[UNDIRECTED] = 1.0
+    if row.shape[0] > 0:
+        row[3] = 0.0
+    return 0
+
+
+@nb.njit(cache=True)
+def bounce_and_trap(pair, smp, bounce, trap, key, i, contact, ints, los, his, start, detail):
+    """Stage 5 of a stored engaged contact of placement i: a bounce drawn in Omega_b, and the trap test."""
+    k = contact
+    cb = (np.uint64(i) * np.uint64(smp.layout.stride)
+          + np.uint64(smp.layout.bounce + ints[_I_THROW] * smp.layout.bounce_width))
+    r = (k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8])
+    bx, by, bz = bounce_direction(bounce, key, cb, k[_C_N], k[_C_N + 1], k[_C_N + 2], k[_C_U], k[_C_U + 1],
+                                  k[_C_U + 2])
+    trapped = trap_holds(trap, pair, r, k[_C_T], k[_C_T + 1], k[_C_T + 2], bx, by, bz, ints[_I_SEG], ints[_I_TRI],
+                         k[_C_TAU], los, his, start)
+    if ints[_I_ROW] >= 0:
+        row = detail[ints[_I_ROW]]
+        row[5] = 1.0 if trapped else 0.0
+        _put3(row, _D_CONTACT + 7, bx, by, bz)
+    return trapped
+
+
+@nb.njit(cache=True)
+def _trap_work(pair):
+    """The trap test's interval lists (los, his, start), one slot per segment-triangle pair."""
+    m = max(pair.two.segs.shape[0] * pair.one.tris.shape[0], pair.one.segs.shape[0] * pair.two.tris.shape[0]) + 1
+    return np.empty(m), np.empty(m), np.empty(m, dtype=np.bool_)
+
+
+@nb.njit(cache=True)
+def _work(pair, smp):
+    """Scratch arrays of one thread: rotations."""
+    return np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+
+
+def _contact_buffers(n, directions):
+    """Storage for the engaged contacts of n placements: (n K, 19) float, (n K, 4) int, owner (n K,) int."""
+    m = int(n) * int(directions)
+    return np.empty((m, _C_WIDTH)), np.empty((m, 4), dtype=np.int64), np.empty(m, dtype=np.int64)
+
+
+@nb.njit(cache=True, nogil=True)
+def stage_block(pair, smp, key, first, out, contacts, ints, owner, detail, per):
+    """Stages 1-4 of placements first .. first + len(out) - 1; the rows ``out`` but their ``trapped``.
+
+    Stores the engaged contacts that wait for a bounce (``contacts``,
+    ``ints``; ``owner`` gives the row of each) and returns their number.
+    ``per`` detail rows per placement (0: none). Releases the GIL.
+    """
+    rot, tmp1, tmp2, dset = _work(pair, smp)
+    m = 0
+    for n in range(out.shape[0]):
+        k = sample_placement(first + n, key, pair, smp, rot, tmp1, tmp2, dset, out[n], contacts[m:], ints[m:],
+                             detail[n * per:(n + 1) * per])
+        for q in range(k):
+            owner[m + q] = n
+        m += k
+    return m
+
+
+@nb.njit(cache=True, nogil=True)
+def trap_block(pair, smp, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
+    """Stage 5 of the m stored contacts of :func:`stage_block`: fills the ``trapped`` column. Releases the GIL.
+
+    The only kernel compiled anew for another bounce or trap rule.
+    """
+    los, his, start = _trap_work(pair)
+    for k in range(m):
+        n = owner[k]
+        if bounce_and_trap(pair, smp, bounce, trap, key, first + n, contacts[k], ints[k], los, his, start,
+                           detail[n * per:(n + 1) * per]):
+            out[n, TRAPPED] += 1.0
+    if smp.weighting == THROW_WEIGHTED:
+        K = smp.directions.shape[0]
+        for n in range(out.shape[0]):
+            out[n, TRAPPED] = out[n, TRAPPED] / K
+
+
+def _run_block(pair, smp, bounce, trap, key, first, out, detail, per):
+    contacts, ints, owner = _contact_buffers(len(out), smp.directions.shape[0])
+    m = stage_block(pair, smp, key, first, out, contacts, ints, owner, detail, per)
+    trap_block(pair, smp, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
+
+
+def tbt_samples(pair, smp, bounce, trap, key, n):
+    """(n, len(COLUMNS)) float: one row per placement of the chunk ``key`` (Eqs. 5-7).
+
+    Rejected placements are rows of zeros. Every number depends only on
+    (key, placement index), never on the thread (:func:`~meshstaple._kernels.threads.run_ranges`).
+    """
+    out = np.zeros((int(n), len(COLUMNS)))
+    none = np.empty((0, len(DETAIL)))
+    run_ranges(lambda a, b: _run_block(pair, smp, bounce, trap, key, a, out[a:b], none, 0), int(n), BLOCK)
+    return out
+
+
+def tbt_detail(pair, smp, bounce, trap, key, first, n):
+    """Rows of placements first .. first + n - 1 of chunk ``key``, and their followed throws.
+
+    Returns (rows, detail): rows (n, len(COLUMNS)) as :func:`tbt_samples`
+    gives them, and detail (n R, len(DETAIL)) with R = K rows per placement
+    (throw weighting) or 1 (the director of the placement weighting).
+    """
+    per = smp.directions.shape[0] if smp.weighting == THROW_WEIGHTED else 1
+    out = np.zeros((int(n), len(COLUMNS)))
+    detail = np.full((int(n) * per, len(DETAIL)), np.nan)
+    _run_block(pair, smp, bounce, trap, key, int(first), out, detail, per)
+    return out, detail
+
+
+# -- single-pose stage queries (tests, pictures) ----------------------------------------------
+
+
+@nb.njit(cache=True)
+def overlaps_at(pair, rotation, translation):
+    """Stage 2 at one pose, rotation (3, 3) and translation (3,)."""
+    t = translation
+    return placement_overlaps(pair, matrix9(rotation), t[0], t[1], t[2])
+
+
+@nb.njit(cache=True)
+def throw_distances(pair, rotation, translation, directions, limit):
+    """Stage 3 at one pose: (K,) distance to contact per unit direction (inf on a miss)."""
+    r = matrix9(rotation)
+    t = translation
+    out = np.empty(directions.shape[0])
+    for j in range(directions.shape[0]):
+        u = directions[j]
+        out[j] = first_contact(pair, r, t[0], t[1], t[2], u[0], u[1], u[2], limit)[0]
     return out
 
 
 @nb.njit(cache=True)
-def throw_distances(segs1, rot2, x, dirs, rho):
-    """Distance to first contact along each direction (inf on a miss), (K,) float."""
-    out = np.empty(dirs.shape[0])
-    qa = np.empty(3)
-    qb = np.empty(3)
-    for j in range(dirs.shape[0]):
-        s, k, _ = _first_contact(segs1, rot2, x, dirs[j, 0], dirs[j, 1], dirs[j, 2], rho, qa, qb)
-        out[j] = s if k >= 0 else INF
-    return out
+def engaged_at(pair, rotation, translation):
+    """Stage 4 at one pose: (engaged, segment of 2, triangle of 1) of the first forward crossing."""
+    t = translation
+    fs, ft, fa, ok = engagement(pair, matrix9(rotation), t[0], t[1], t[2])
+    return ok, fs, ft
 
 
 @nb.njit(cache=True)
-def chains_overlap(segs1, segs2, rho):
-    """Whether two posed capsule chains overlap."""
-    return _overlaps(segs1, segs2, np.zeros(3), rho, np.empty(3), np.empty(3))
-
-
-@nb.njit(cache=True)
-def engaged_at(segs1, tris1, segs2c, tris2c):
-    """Reciprocal engagement of a posed pair (particle 2 already in place)."""
-    ok, _, _ = _engaged(segs1, tris1, segs2c, tris2c, 0.0, 0.0, 1.0)
-    return ok
-
-
-@nb.njit(cache=True)
-def traps_at(segs1, tris1, tri_net1, corners1, corner_net1, segs2c, tris2c, bounce_dirs, rho, trap_mode, eps):
-    """Trap test of each bounce direction from an engaged contact, (B,) bool."""
+def traps_at(pair, trap, rotation, translation, bounce_dirs):
+    """Stage 5 at one engaged pose: (B,) bool, does each bounce direction trap? All False if not engaged."""
     out = np.zeros(bounce_dirs.shape[0], dtype=np.bool_)
-    qa = np.empty(3)
-    qb = np.empty(3)
-    point = np.empty(3)
-    nint = max(segs2c.shape[0] * tris1.shape[0], segs1.shape[0] * tris2c.shape[0]) + 1
-    los = np.empty(nint)
-    his = np.empty(nint)
-    ok, fl, ft = _engaged(segs1, tris1, segs2c, tris2c, 0.0, 0.0, 1.0)
+    r = matrix9(rotation)
+    t = translation
+    fs, ft, fa, ok = engagement(pair, r, t[0], t[1], t[2])
     if not ok:
         return out
-    for j in range(bounce_dirs.shape[0]):
-        bx, by, bz = bounce_dirs[j, 0], bounce_dirs[j, 1], bounce_dirs[j, 2]
-        if trap_mode == 0:
-            out[j] = _blocked(segs1, tris1, segs2c, tris2c, bx, by, bz, rho, eps, qa, qb, los, his)
-        else:
-            out[j] = _toward_corner(segs2c, fl, tris1, ft, tri_net1, corners1, corner_net1, bx, by, bz, point)
+    los, his, start = _trap_work(pair)
+    for k in range(bounce_dirs.shape[0]):
+        b = bounce_dirs[k]
+        out[k] = trap_holds(trap, pair, r, t[0], t[1], t[2], b[0], b[1], b[2], fs, ft, fa, los, his, start)
     return out

@@ -45,6 +45,11 @@ class Output:
         Axis label for plots.
     unit : str
         ``length^3``, ``length`` or ``1`` (nondimensional).
+    ratios : tuple of (str, str)
+        For outputs estimated from the throw-bounce-tangle columns
+        (:data:`meshstaple._kernels.tbt.COLUMNS`): the estimate is the product
+        of these ratios of column means, numerator over denominator, with a
+        delta-method error. Empty for outputs computed otherwise.
     """
 
     name: str
@@ -53,6 +58,7 @@ class Output:
     symbol: str
     label: str
     unit: str = "1"
+    ratios: tuple[tuple[str, str], ...] = ()
 
 
 REGISTRY: dict[str, Output] = {o.name: o for o in (
@@ -60,10 +66,14 @@ REGISTRY: dict[str, Output] = {o.name: o for o in (
     Output("phi", "v_ex", "3", r"$\phi$", r"$\phi$"),
     Output("pf", "v_ex", "2", "PF", "PF"),
     Output("r_ex", "v_ex", "4", r"$R_{ex}$", r"$R_{ex}/l$", "length"),
-    Output("p_v", "throw", "5", r"$p_v$", r"visibility $p_v$"),
-    Output("p_e", "engage", "6", r"$p_e$", r"engagement $p_e$"),
-    Output("p_et", "bounce", "7", r"$p_{et}$", r"engaged $\to$ entangled $p_{et}$"),
-    Output("p_t", "bounce", "8", r"$p_t$", r"entanglement $p_t$"),
+    # p_v = <Omega_v / 4 pi>; p_e = p_v <Omega_e / Omega_v> over the directors;
+    # p_et = <Omega_t / Omega_b> over engaged directors; p_t = p_e p_et.
+    Output("p_v", "throw", "5", r"$p_v$", r"visibility $p_v$", ratios=(("hit", "accepted"),)),
+    Output("p_e", "engage", "6", r"$p_e$", r"engagement $p_e$",
+           ratios=(("hit", "accepted"), ("engaged", "directed"))),
+    Output("p_et", "bounce", "7", r"$p_{et}$", r"engaged $\to$ entangled $p_{et}$", ratios=(("trapped", "engaged"),)),
+    Output("p_t", "bounce", "8", r"$p_t$", r"entanglement $p_t$",
+           ratios=(("hit", "accepted"), ("trapped", "directed"))),
     Output("phi_t", "bounce", "9", r"$\phi_t$", r"entanglement density $\phi_t$"),
 )}
 

@@ -118,9 +118,15 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         raise InputError("model.outputs", "p_v, p_e, p_et, p_t and phi_t need the exact capsule engine: "
                          "a round cross-section")
     notes = []
+    vex_orientation = model.orientation
+    if vex_orientation == "euler":
+        # The Euler-angle hypothesis is wired into the throw-bounce-tangle placements only.
+        vex_orientation = "isotropic"
+        notes.append("orientation euler: V_ex (and so R_ex) uses Haar orientations; the throw-bounce-tangle "
+                     "placements use uniform Euler angles")
     vex_model = ExcludedVolume(
         estimator=sampling.estimator,
-        orientation=model.orientation,
+        orientation=vex_orientation,
         pancake_rule=model.pancake_rule,
         sampling_radius=model.sampling_radius,
         backend=sampling.backend,
@@ -138,7 +144,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     if vex.stats.target_met is False:
         notes.append(f"v_ex: time budget of {sampling.time_budget:g} s ended before target_rse {sampling.target_rse:g}")
     if stages["throw"]:
-        from meshstaple.model.tbt import ThrowBounceTangle
+        from meshstaple.model.tbt import DIRECTOR_DRAWS, ThrowBounceTangle
 
         tbt = ThrowBounceTangle.from_spec(model, sampling)
         tbt_progress = (lambda n, r: progress("tbt", n, r)) if progress else None
@@ -162,6 +168,12 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         samples += res.stats.samples
         extra["rejection_rate"] = res.rejection_rate
         extra["placements_accepted"] = res.accepted
+        if model.weighting == "placement":
+            extra["undirected_fraction"] = res.undirected
+            if res.undirected > 0:
+                notes.append(f"weighting placement: {res.undirected:.2g} of accepted placements found no director "
+                             f"in {DIRECTOR_DRAWS} draws (counted with Omega_e/Omega_v = 0; this bounds the bias "
+                             f"of <Omega_e/Omega_v>)")
         if "p_et" in res.probabilities and math.isnan(res.probabilities["p_et"].value):
             notes.append(f"p_et is undefined: no placement of {res.accepted} engaged")
         if res.stats.target_met is False:

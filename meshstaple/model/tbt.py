@@ -1,6 +1,6 @@
 r"""The throw-bounce-tangle model (paper Sec. 3, Eqs. 4-9).
 
-Particle 1 is fixed. Particle 2 is placed with its reference point on the
+Particle 1 is fixed. Particle 2 is placed with its placement centre on the
 sphere of radius :math:`R_{ex}` (Eq. 4) about particle 1's, at a random
 orientation; overlapping placements are rejected.
 
@@ -8,19 +8,24 @@ Throw (Eq. 5)
     :math:`\Omega_v` is the solid angle of translation directions along which
     particle 2 hits particle 1, :math:`p_v = \langle \Omega_v / 4\pi\rangle`.
 Engagement (Eq. 6)
-    A director drawn uniformly in :math:`\Omega_v` carries particle 2 to
-    contact; the pair is engaged if a branch of 2 crosses a net of 1 and a
-    branch of 1 crosses a net of 2. :math:`p_e = \langle \Omega_e \rangle / 4\pi`.
+    A director drawn in :math:`\Omega_v` carries particle 2 to contact; the
+    pair is engaged if a branch of 2 crosses a net of 1 and a branch of 1
+    crosses a net of 2. :math:`p_e = p_v \langle \Omega_e/\Omega_v \rangle`,
+    averaged over throws (``weighting: throw``, each placement weighted by its
+    :math:`\Omega_v`) or over placements (``weighting: placement``, Eq. 6 as
+    printed).
 Bounce (Eq. 7)
     From each engaged contact a bounce direction is drawn in the sector
     :math:`\Omega_b`; it traps if it carries particle 2 further toward the
     corner of the net (see ``trap``). :math:`p_{et} = \langle\Omega_t/\Omega_b\rangle`
-    over engaged throws.
+    over engaged directors.
 Entanglement (Eqs. 8-9)
     :math:`p_t = p_e\, p_{et}` and :math:`\phi_t = \phi\, p_t`.
 
-docs/model.md gives the geometric definitions chosen where the paper is
-vague, and the alternatives offered as options.
+Each estimate is a product of ratios of the kernel's column means, as the
+output registry (:mod:`meshstaple.model.outputs`) names them. docs/model.md
+gives the geometric definitions chosen where the paper is vague, and the
+alternatives offered as options.
 """
 
 from __future__ import annotations
@@ -31,29 +36,75 @@ from dataclasses import dataclass
 import numpy as np
 
 from meshstaple._kernels import tbt as kt
+from meshstaple._kernels.bounces import BOUNCES
+from meshstaple._kernels.overlap import segment_spheres
+from meshstaple._kernels.sampling import AREA, EULER, POLAR, chunk_key
+from meshstaple._kernels.toi import pair_thresholds
+from meshstaple._kernels.traps import TRAPS
+from meshstaple.engine.backend import CROSSINGS, live_net_triangles, net_kernel_arrays
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.excluded_volume import orientation_bases
 from meshstaple.model.montecarlo import Accumulator, Budget, run_chunks
+from meshstaple.model.outputs import REGISTRY, TBT_OUTPUTS, needed_stages
 from meshstaple.particle.particle import Particle
 
-__all__ = ["ThrowBounceTangle", "TBTResult", "net_corners", "ratio", "overlapping", "throw", "engaged", "bounce"]
+__all__ = ["ThrowBounceTangle", "TBTResult", "Placements", "net_corners", "placement_centre", "ratio_product",
+           "capsule_pair", "overlapping", "throw", "engaged", "bounce"]
 
 STREAM = 2
-BOUNCE = {"hemisphere": 0, "reflection_cone": 1}
-TRAP = {"blocked": 0, "corner": 1}
+# Director draws per placement of the placement weighting (see docs/model.md, Eq. 6).
+DIRECTOR_DRAWS = 256
+ORIENTATIONS = ("isotropic", "pancake", "euler")
+PLACEMENTS = {"area": AREA, "polar": POLAR}
+CENTRES = ("centroid", "box", "crown", "vertex_mean")
+THROW_LIMITS = ("none", "r_ex")
 
 
-def ratio(acc: Accumulator, i: int, j: int) -> Estimate:
-    """Ratio of two column means with its delta-method standard error."""
+def _choice(key: str, value: str, options) -> str:
+    if value not in options:
+        raise InputError(key, f"{value!r} is not one of {', '.join(options)}")
+    return value
+
+
+def ratio_product(acc: Accumulator, ratios) -> Estimate:
+    r"""Product of ratios of column means, :math:`\prod_k \bar x_{n_k} / \bar x_{d_k}`, with its delta-method error.
+
+    Parameters
+    ----------
+    acc : Accumulator
+        Sums of the kernel's columns (:data:`meshstaple._kernels.tbt.COLUMNS`).
+    ratios : sequence of (str, str)
+        (numerator, denominator) column names.
+
+    Returns
+    -------
+    Estimate
+        NaN when a denominator mean is 0 and no factor is exactly 0 (then
+        the product is 0: nothing hit, so nothing engaged).
+    """
+    col = {name: k for k, name in enumerate(kt.COLUMNS)}
     mean = acc.mean
     cov = acc.covariance_of_mean
-    x, y = mean[i], mean[j]
-    if y == 0:
+    factors = []
+    for num, den in ratios:
+        x, y = mean[col[num]], mean[col[den]]
+        factors.append(x / y if y != 0 else math.nan)
+    if any(f == 0 for f in factors):
+        factors = [0.0 if math.isnan(f) else f for f in factors]
+    if any(math.isnan(f) for f in factors):
         return Estimate(math.nan, math.nan, acc.n)
-    r = x / y
-    var = (cov[i, i] - 2.0 * r * cov[i, j] + r * r * cov[j, j]) / (y * y)
-    return Estimate(float(r), float(math.sqrt(max(var, 0.0))), acc.n)
+    value = float(np.prod(factors))
+    grad = np.zeros(len(kt.COLUMNS))
+    for k, (num, den) in enumerate(ratios):
+        y = mean[col[den]]
+        if y == 0:
+            continue
+        others = float(np.prod([f for j, f in enumerate(factors) if j != k]))
+        grad[col[num]] += others / y
+        grad[col[den]] -= others * factors[k] / y
+    var = float(grad @ cov @ grad)
+    return Estimate(value, math.sqrt(max(var, 0.0)), acc.n)
 
 
 def fibonacci_directions(k: int) -> np.ndarray:
@@ -65,65 +116,109 @@ def fibonacci_directions(k: int) -> np.ndarray:
     return np.ascontiguousarray(np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1))
 
 
-def net_corners(particle: Particle) -> tuple[np.ndarray, np.ndarray]:
-    """Enclosed corners of each net, in the body frame.
+def net_corners(particle: Particle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Enclosed corners of each net and the backbone edges that bound them, in the body frame.
 
     A net vertex is an enclosed corner when both polygon edges at it run
-    along the backbone (the crown-leg joints of a staple, not its leg tips).
-    Nets with no such vertex (imported meshes) use all their vertices.
+    along the backbone (the crown-leg joints of a staple, not its leg tips);
+    the segments they run along are the corner's edges (for a staple: the
+    crown and that leg). Nets with no such vertex (imported meshes) use all
+    their vertices as corners, with no edges.
 
     Returns
     -------
     corners : (c, 3) float
     net : (c,) int
+    edges : (c, 2) int
+        Indices into ``body_segments``; -1 where a corner has no edge.
     """
     segs = particle.segments
     scale = max(particle.bounding_radius, 1e-300)
     tol = 1e-9 * scale
 
-    def on_backbone(a, b):
-        for p, q in segs:
+    def along_backbone(a, b):
+        """The segment that holds both a and b, or -1."""
+        for s, (p, q) in enumerate(segs):
             d = q - p
             dd = d @ d
             if dd == 0:
                 continue
-            ok = True
-            for x in (a, b):
-                t = np.clip((x - p) @ d / dd, 0.0, 1.0)
-                if np.linalg.norm(p + t * d - x) > tol:
-                    ok = False
-            if ok:
-                return True
-        return False
+            if all(np.linalg.norm(p + np.clip((x - p) @ d / dd, 0.0, 1.0) * d - x) <= tol for x in (a, b)):
+                return s
+        return -1
 
-    corners, ids = [], []
+    corners, ids, edges = [], [], []
     for k, poly in enumerate(particle.nets):
         found = []
         for j in range(len(poly)):
             prev, here, nxt = poly[j - 1], poly[j], poly[(j + 1) % len(poly)]
-            if on_backbone(prev, here) and on_backbone(here, nxt):
-                found.append(here)
-        for c in found or list(poly):
+            e1, e2 = along_backbone(prev, here), along_backbone(here, nxt)
+            if e1 >= 0 and e2 >= 0:
+                found.append((here, (e1, e2)))
+        for c, e in found or [(v, (-1, -1)) for v in poly]:
             corners.append(c - particle.centroid)
             ids.append(k)
-    return np.ascontiguousarray(np.array(corners).reshape(-1, 3)), np.array(ids, dtype=np.int64)
+            edges.append(e)
+    return (np.ascontiguousarray(np.array(corners).reshape(-1, 3)), np.array(ids, dtype=np.int64),
+            np.ascontiguousarray(np.array(edges, dtype=np.int64).reshape(-1, 2)))
 
 
-def _posed(particle: Particle, rotation: np.ndarray, position: np.ndarray):
-    R = np.asarray(rotation, dtype=np.float64)
-    x = np.asarray(position, dtype=np.float64)
-    segs = np.ascontiguousarray(particle.body_segments @ R.T + x)
-    tris = np.ascontiguousarray(particle.body_net_triangles @ R.T + x)
-    return segs, tris
+def placement_centre(particle: Particle, centre: str) -> np.ndarray:
+    """The point of a particle that the placement sphere joins, in its body frame, (3,) float.
+
+    ``centroid``: the reference point (length-weighted backbone centroid);
+    ``box``: the centre of the backbone's bounding box; ``crown``: the
+    midpoint of the crown edge (:func:`meshstaple.particle.orient.crown_edge`);
+    ``vertex_mean``: the mean of the backbone nodes.
+    """
+    _choice("model.placement_centre", centre, CENTRES)
+    if centre == "centroid":
+        return np.zeros(3)
+    if centre == "box":
+        pts = particle.body_segments.reshape(-1, 3)
+        return 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    if centre == "vertex_mean":
+        return particle.body_nodes.mean(axis=0)
+    from meshstaple.particle.orient import crown_edge
+
+    if len(particle.edges) == 0:
+        raise InputError("model.placement_centre", f"'crown' needs a backbone edge; {particle.kind!r} has none")
+    return particle.body_nodes[particle.edges[crown_edge(particle)]].mean(axis=0)
+
+
+def _body(particle: Particle) -> kt.Body:
+    segs = np.ascontiguousarray(particle.body_segments, dtype=np.float64)
+    tris, idx = live_net_triangles(particle)
+    corners, corner_net, corner_edges = net_corners(particle)
+    return kt.Body(segs, segment_spheres(segs), tris, np.ascontiguousarray(particle.net_ids[idx]), corners, corner_net,
+                   corner_edges, 0.5 * float(particle.cross_section.a), float(particle.bounding_radius))
+
+
+def capsule_pair(particle: Particle, crossing: str = "centreline") -> kt.Pair:
+    """The kernel arrays of a pair of copies of a round particle (:class:`meshstaple._kernels.tbt.Pair`)."""
+    if not particle.is_round:
+        raise InputError("sampling.backend",
+                         "the throw-bounce-tangle model needs the exact capsule engine (round cross-section)")
+    _choice("model.crossing", crossing, CROSSINGS)
+    body = _body(particle)
+    _, _, _, _, reach_f, reach_b, radius_f, radius_b = net_kernel_arrays(particle, particle, crossing)
+    rho = 2.0 * body.radius
+    return kt.Pair(body, body, rho, 2.0 * body.bounding, pair_thresholds(body.segs, body.segs, rho), reach_f, reach_b,
+                   radius_f, radius_b, 1e-9 * body.bounding)
+
+
+def _pose(rotation, position):
+    return (np.ascontiguousarray(rotation, dtype=np.float64),
+            np.ascontiguousarray(np.asarray(position, dtype=np.float64).reshape(3)))
 
 
 def overlapping(particle: Particle, rotation: np.ndarray, position: np.ndarray) -> bool:
-    """Placement test: does particle 2 at this pose overlap particle 1?"""
-    segs2, _ = _posed(particle, rotation, position)
-    return bool(kt.chains_overlap(particle.body_segments, segs2, float(particle.cross_section.a)))
+    """Placement test (stage 2): does particle 2 at this pose overlap particle 1?"""
+    return bool(kt.overlaps_at(capsule_pair(particle), *_pose(rotation, position)))
 
 
-def throw(particle: Particle, rotation: np.ndarray, position: np.ndarray, directions: np.ndarray) -> np.ndarray:
+def throw(particle: Particle, rotation: np.ndarray, position: np.ndarray, directions: np.ndarray,
+          limit: float = math.inf) -> np.ndarray:
     """Throw stage (Eq. 5) for one placement: distance to contact per direction.
 
     Parameters
@@ -136,6 +231,8 @@ def throw(particle: Particle, rotation: np.ndarray, position: np.ndarray, direct
         Reference point of particle 2 [length].
     directions : (K, 3) float
         Unit translation directions of particle 2.
+    limit : float
+        Longest throw that counts (``model.throw_limit``) [length].
 
     Returns
     -------
@@ -143,50 +240,43 @@ def throw(particle: Particle, rotation: np.ndarray, position: np.ndarray, direct
         Translation to first contact [length]; inf where particle 2 misses,
         so ``isfinite`` marks the directions of Omega_v.
     """
-    R = np.asarray(rotation, dtype=np.float64)
-    rot2 = np.ascontiguousarray(particle.body_segments @ R.T)
     dirs = np.ascontiguousarray(np.asarray(directions, dtype=np.float64).reshape(-1, 3))
-    return kt.throw_distances(particle.body_segments, rot2, np.asarray(position, dtype=np.float64), dirs,
-                              float(particle.cross_section.a))
+    return kt.throw_distances(capsule_pair(particle), *_pose(rotation, position), dirs, float(limit))
 
 
-def engaged(particle: Particle, rotation: np.ndarray, position: np.ndarray) -> bool:
+def engaged(particle: Particle, rotation: np.ndarray, position: np.ndarray, crossing: str = "centreline") -> bool:
     """Engagement test (Sec. 3, Eq. 6) of a posed pair.
 
     True when a branch of particle 2 crosses a net of particle 1 and a branch
-    of particle 1 crosses a net of particle 2.
+    of particle 1 crosses a net of particle 2 (``crossing``: centrelines, or
+    the branches as solid wires).
     """
-    segs2, tris2 = _posed(particle, rotation, position)
-    return bool(kt.engaged_at(particle.body_segments, particle.body_net_triangles, segs2, tris2))
+    return bool(kt.engaged_at(capsule_pair(particle, crossing), *_pose(rotation, position))[0])
 
 
 def bounce(particle: Particle, rotation: np.ndarray, position: np.ndarray, directions: np.ndarray,
-           trap: str = "blocked") -> np.ndarray:
+           trap: str = "blocked", crossing: str = "centreline") -> np.ndarray:
     """Bounce stage (Eq. 7): which bounce directions trap an engaged pair.
 
     Parameters
     ----------
     directions : (B, 3) float
         Bounce directions of particle 2 (Omega_b is the caller's choice).
-    trap : {"blocked", "corner"}
-        See :class:`ThrowBounceTangle`.
+    trap : str
+        A rule of :data:`meshstaple._kernels.traps.TRAPS`; see :class:`ThrowBounceTangle`.
 
     Returns
     -------
     (B,) bool
         All False if the pair is not engaged.
     """
-    segs2, tris2 = _posed(particle, rotation, position)
-    corners, corner_net = net_corners(particle)
     dirs = np.ascontiguousarray(np.asarray(directions, dtype=np.float64).reshape(-1, 3))
-    return kt.traps_at(particle.body_segments, particle.body_net_triangles, particle.net_ids, corners, corner_net,
-                       segs2, tris2, dirs, float(particle.cross_section.a), TRAP[trap],
-                       1e-9 * particle.bounding_radius)
+    return kt.traps_at(capsule_pair(particle, crossing), TRAPS.get(trap).params(), *_pose(rotation, position), dirs)
 
 
 @dataclass(frozen=True)
 class TBTResult:
-    """Result of :meth:`ThrowBounceTangle.run`.
+    r"""Result of :meth:`ThrowBounceTangle.run`.
 
     Attributes
     ----------
@@ -198,12 +288,18 @@ class TBTResult:
         Placements that did not overlap.
     rejection_rate : float
         Fraction of placements rejected for overlapping.
+    undirected : float
+        Placement weighting only: fraction of accepted placements whose
+        :data:`DIRECTOR_DRAWS` director draws all missed. They count with
+        :math:`\Omega_e/\Omega_v = 0`; this fraction bounds the bias of
+        :math:`\langle\Omega_e/\Omega_v\rangle` from the cap (0 otherwise).
     """
 
     probabilities: dict
     stats: RunStats
     accepted: int
     rejection_rate: float
+    undirected: float = 0.0
 
     def density(self, phi: Estimate) -> Estimate:
         r"""Entanglement density :math:`\phi_t = \phi\, p_t` (Eq. 9), errors in quadrature."""
@@ -214,32 +310,68 @@ class TBTResult:
         return Estimate(value, se, p_t.n_samples)
 
 
+@dataclass(frozen=True)
+class Placements:
+    """Sampled placements in detail (:meth:`ThrowBounceTangle.placements`).
+
+    Attributes
+    ----------
+    rows : (n, len(COLUMNS)) float
+        The model's per-placement columns (:data:`meshstaple._kernels.tbt.COLUMNS`).
+    detail : dict of str to ndarray
+        Per followed throw, the columns of :data:`meshstaple._kernels.tbt.DETAIL`.
+    """
+
+    rows: np.ndarray
+    detail: dict
+
+    def pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rotation (3, 3) and placement position (3,) of detail row k."""
+        d = self.detail
+        rot = np.array([[d[f"r{a}{b}"][k] for b in range(3)] for a in range(3)])
+        return rot, np.array([d["x"][k], d["y"][k], d["z"][k]])
+
+    def vector(self, k: int, prefix: str) -> np.ndarray:
+        """A (3,) vector of detail row k: ``u`` (throw), ``p`` (contact), ``n`` (normal), ``b`` (bounce)."""
+        return np.array([self.detail[prefix + a][k] for a in "xyz"])
+
+
 class ThrowBounceTangle:
     """The throw-bounce-tangle model of a pair of identical particles.
 
     Parameters
     ----------
-    orientation : {"isotropic", "pancake"}
+    orientation : {"isotropic", "pancake", "euler"}
+        ``euler`` is the implementation hypothesis of uniform ZYZ Euler angles.
     pancake_rule : {"symmetric", "minimum"}
     directions : int
         Throw directions per placement: 1 draws one uniform direction
         (unbiased), K > 1 a randomly turned spherical Fibonacci set of K.
-    bounce : {"hemisphere", "reflection_cone"}
+    bounce : {"hemisphere", "reflection_cone", "normal_cone"}
         Omega_b: the hemisphere of directions leaving the contact
-        (u . n >= 0), or the cone of half-angle ``bounce_cone`` about the
-        mirror reflection of the throw direction, within that hemisphere.
+        (u . n >= 0); the cone of half-angle ``bounce_cone`` about the mirror
+        reflection of the throw direction, within that hemisphere; or the
+        cone of half-angle ``bounce_cone`` about the contact normal.
     bounce_cone : float
-        Half-angle of the reflection cone [degrees].
-    trap : {"blocked", "corner"}
-        Omega_t: ``blocked`` if, moving along the bounce direction, particle 2
-        runs into particle 1 again before the reciprocal engagement is lost
-        (it is driven into the closed corner of the net, not out of it);
-        ``corner`` if the point where particle 2's branch crosses particle
-        1's net moves toward that net's nearest enclosed corner.
-    placement_centre : {"centroid", "box"}
-        The point of each particle that the placement sphere (Eq. 4) joins:
-        the reference point (length-weighted backbone centroid), or the
-        centre of the backbone's bounding box.
+        Half-angle of the cones [degrees].
+    trap : {"blocked", "corner", "wedged", "sector"}
+        Omega_t, see :mod:`meshstaple._kernels.traps`.
+    placement_centre : {"centroid", "box", "crown", "vertex_mean"}
+        The point of each particle that the placement sphere (Eq. 4) joins
+        (:func:`placement_centre`).
+    weighting : {"throw", "placement"}
+        Eq. 6 averaged over throws (each placement weighted by Omega_v) or
+        over placements, as printed (a director drawn uniformly in Omega_v of
+        each placement by drawing uniform directions until one hits, at most
+        :data:`DIRECTOR_DRAWS`).
+    crossing : {"centreline", "surface"}
+        A branch crosses a net with its centreline, or as the solid wire of
+        radius d/2 (touching or piercing it).
+    placement : {"area", "polar"}
+        Placement point area-uniform on the sphere, or uniform in the
+        spherical angles (implementation hypothesis).
+    throw_limit : {"none", "r_ex"}
+        A throw hits only when contact happens within this distance.
     """
 
     def __init__(
@@ -251,15 +383,19 @@ class ThrowBounceTangle:
         bounce_cone: float = 45.0,
         trap: str = "blocked",
         placement_centre: str = "centroid",
+        weighting: str = "throw",
+        crossing: str = "centreline",
+        placement: str = "area",
+        throw_limit: str = "none",
     ):
-        if bounce not in BOUNCE:
-            raise InputError("model.bounce", f"{bounce!r} is not one of {', '.join(BOUNCE)}")
-        if trap not in TRAP:
-            raise InputError("model.trap", f"{trap!r} is not one of {', '.join(TRAP)}")
-        if placement_centre not in ("centroid", "box"):
-            raise InputError("model.placement_centre", f"{placement_centre!r} is not one of centroid, box")
-        self.placement_centre = placement_centre
-        self.orientation = orientation
+        BOUNCES.get(bounce)
+        TRAPS.get(trap)
+        self.orientation = _choice("model.orientation", orientation, ORIENTATIONS)
+        self.placement_centre = _choice("model.placement_centre", placement_centre, CENTRES)
+        self.weighting = _choice("model.weighting", weighting, kt.WEIGHTINGS)
+        self.crossing = _choice("model.crossing", crossing, CROSSINGS)
+        self.placement = _choice("model.placement", placement, tuple(PLACEMENTS))
+        self.throw_limit = _choice("model.throw_limit", throw_limit, THROW_LIMITS)
         self.pancake_rule = pancake_rule
         self.directions = int(directions)
         self.bounce = bounce
@@ -269,8 +405,38 @@ class ThrowBounceTangle:
     @classmethod
     def from_spec(cls, model, sampling) -> "ThrowBounceTangle":
         """Build from the config's model and sampling sections."""
-        return cls(model.orientation, model.pancake_rule, sampling.directions, model.bounce,
-                   model.bounce_cone, model.trap, model.placement_centre)
+        return cls(model.orientation, model.pancake_rule, sampling.directions, model.bounce, model.bounce_cone,
+                   model.trap, model.placement_centre, model.weighting, model.crossing, model.placement,
+                   model.throw_limit)
+
+    def _bounce_rule(self):
+        rule = BOUNCES.get(self.bounce)
+        if rule.params._fields:
+            return rule, rule.params(math.cos(math.radians(self.bounce_cone)))
+        return rule, rule.params()
+
+    def kernel_arguments(self, particle: Particle, r_ex: float, outputs=("p_v", "p_e", "p_et", "p_t")):
+        """The kernel arguments (pair, sampling, bounce rule, trap rule) of a run.
+
+        What :func:`meshstaple._kernels.tbt.tbt_samples` takes before the
+        chunk key and size; ``outputs`` decides which stages run.
+        """
+        pair = capsule_pair(particle, self.crossing)
+        stages = needed_stages([o for o in outputs if o in REGISTRY])
+        if self.orientation == "euler":
+            mode, bases = EULER, np.eye(3)[None].copy()
+        else:
+            mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
+        bounce_rule, bounce_params = self._bounce_rule()
+        draws = DIRECTOR_DRAWS if self.weighting == "placement" else 0
+        layout = kt.counter_layout(self.directions, bounce_rule.uniforms,
+                                   max(draws - (1 if self.directions == 1 else 0), 0))
+        smp = kt.Sampling(
+            float(r_ex), placement_centre(particle, self.placement_centre), mode, bases, PLACEMENTS[self.placement],
+            fibonacci_directions(self.directions), kt.WEIGHTINGS.index(self.weighting),
+            float(r_ex) if self.throw_limit == "r_ex" else math.inf, draws, stages["engage"], stages["bounce"],
+            layout)
+        return pair, smp, bounce_params, TRAPS.get(self.trap).params()
 
     def run(
         self,
@@ -297,50 +463,37 @@ class ThrowBounceTangle:
             Which of p_v, p_e, p_et, p_t (phi_t needs p_t) to estimate; the
             engagement and bounce stages run only when needed.
         """
-        if not particle.is_round:
-            raise InputError("sampling.backend",
-                             "the throw-bounce-tangle model needs the exact capsule engine (round cross-section)")
-        need_engage = bool(set(outputs) & {"p_e", "p_et", "p_t", "phi_t"})
-        need_bounce = bool(set(outputs) & {"p_et", "p_t", "phi_t"})
-        mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
-        segs = particle.body_segments
-        tris = particle.body_net_triangles
-        tri_net = particle.net_ids
-        corners, corner_net = net_corners(particle)
-        rho = float(particle.cross_section.a)
-        dirs = fibonacci_directions(self.directions)
-        eps = 1e-9 * particle.bounding_radius
-        cone_cos = math.cos(math.radians(self.bounce_cone))
-        bounce_mode = BOUNCE[self.bounce]
-        trap_mode = TRAP[self.trap]
-        centre = np.zeros(3)
-        if self.placement_centre == "box":
-            pts = segs.reshape(-1, 3)
-            centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        args = self.kernel_arguments(particle, r_ex, outputs)
+        wanted = [o for o in TBT_OUTPUTS if o in outputs or (o == "p_t" and "phi_t" in outputs)]
+        wanted = [o for o in wanted if REGISTRY[o].ratios]
 
         def kernel(key, n):
-            return kt.tbt_samples(segs, tris, tri_net, corners, corner_net, segs, tris, rho, float(r_ex), centre, key,
-                                  n, mode, bases, dirs, need_engage, need_bounce, bounce_mode, cone_cos, trap_mode, eps)
-
-        wanted = [o for o in outputs if o in ("p_v", "p_e", "p_et", "p_t", "phi_t")]
+            return kt.tbt_samples(*args, key, n)
 
         def estimates(acc):
-            out = {}
-            if "p_v" in wanted:
-                out["p_v"] = ratio(acc, 1, 0)
-            if "p_e" in wanted:
-                out["p_e"] = ratio(acc, 2, 0)
-            if "p_et" in wanted:
-                out["p_et"] = ratio(acc, 3, 2)
-            if "p_t" in wanted or "phi_t" in wanted:
-                out["p_t"] = ratio(acc, 3, 0)
-            return out
+            return {o: ratio_product(acc, REGISTRY[o].ratios) for o in wanted}
 
         def rse(acc):
             values = [e.rse for e in estimates(acc).values()]
             return max(values) if values else math.inf
 
-        acc, stats = run_chunks(kernel, kt.COLUMNS, seed, budget, rse=rse, stream=STREAM, progress=progress)
-        accepted = int(round(acc.s1[0]))
+        acc, stats = run_chunks(kernel, len(kt.COLUMNS), seed, budget, rse=rse, stream=STREAM, progress=progress)
+        mean = acc.mean
+        accepted = int(round(acc.s1[kt.ACCEPTED]))
         rejection = 1.0 - accepted / acc.n if acc.n else math.nan
-        return TBTResult(estimates(acc), stats, accepted, rejection)
+        undirected = float(mean[kt.UNDIRECTED] / mean[kt.ACCEPTED]) if mean[kt.ACCEPTED] else 0.0
+        return TBTResult(estimates(acc), stats, accepted, rejection, undirected)
+
+    def placements(self, particle: Particle, r_ex: float, *, seed: int = 1, chunk: int = 4096, index: int = 0,
+                   first: int = 0, count: int = 256,
+                   outputs: tuple[str, ...] = ("p_v", "p_e", "p_et", "p_t")) -> Placements:
+        """The placements ``first .. first + count - 1`` of chunk ``index`` of a run, in detail.
+
+        They are exactly the placements that :meth:`run` with the same seed
+        and ``budget.chunk == chunk`` draws (same kernels, counters and
+        sectors), so what they show is what the model counts.
+        """
+        count = max(0, min(count, chunk - first))
+        rows, detail = kt.tbt_detail(*self.kernel_arguments(particle, r_ex, outputs), chunk_key(seed, index, STREAM), first,
+                                     count)
+        return Placements(rows, {name: detail[:, k] for k, name in enumerate(kt.DETAIL)})

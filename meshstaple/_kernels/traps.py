@@ -1,0 +1,301 @@
+r"""Trap tests :math:`\Omega_t` of Eq. 7: does a bounce take particle 2 "further toward the corner of the net"?
+
+Every rule sees the engaged contact pose (particle 2 at rotation ``r``, a
+row-major 9-tuple, and translation t, in particle 1's body frame), the bounce
+direction b and the first forward crossing (segment ``fseg`` of 2 through net
+triangle ``ftri`` of 1, at parameter ``ftau`` along the segment). Moving
+along b by s >= 0, the events are ends of intervals
+(:mod:`meshstaple._kernels.intervals`), so every rule is exact up to rounding:
+
+* renewed contact :math:`s_c`: the least entry of the pair intervals whose
+  exit lies beyond ``eps`` (the touching pair itself moves apart);
+* loss of engagement :math:`s_e`: where the union of the crossing intervals
+  that contain s = 0 ends, the smaller of the two directions (a branch of 2
+  through a net of 1, a branch of 1 through a net of 2). Which intervals
+  contain s = 0 is decided by the exact static test at the contact pose, the
+  same one that found the pair engaged, so the two never disagree.
+
+``blocked``
+    :math:`s_c < s_e`: particle 2 runs into particle 1 again before the
+    engagement is lost.
+``corner``
+    The crossing point x(s) of branch ``fseg`` in the plane of ``ftri``
+    moves toward the nearest enclosed corner c of that net:
+    :math:`x'(0)\cdot(c - x(0)) > 0`.
+``wedged``
+    ``blocked``, and a segment of 1 that makes the renewed contact is a
+    backbone edge bounding c (for a staple: the crown or the leg at that
+    corner).
+``sector``
+    ``blocked``, and x(s) stays in the Voronoi cell of c among the net's
+    enclosed corners for all s in :math:`[0, s_c]`. x(s) is linear in s and
+    the cell convex, so this is the test at :math:`s_c`.
+
+Enclosed corners, their nets and their edges are the arrays of the
+particle (``corners``, ``corner_net``, ``corner_edges``; see
+:func:`meshstaple.model.tbt.net_corners`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+from meshstaple._kernels.geometry import cross, dot
+from meshstaple._kernels.intervals import meet_interval, pair_interval
+from meshstaple._kernels.nets import meets
+from meshstaple._kernels.overlap import pose_point, pose_segment
+from meshstaple._kernels.rules import Family
+
+__all__ = ["TRAPS", "Blocked", "Corner", "Wedged", "Sector", "trap_holds", "recontact", "escape"]
+
+
+def trap_holds(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
+    """Dispatcher (compiled code only): does the bounce b trap the engaged pair under ``rule``?"""
+    raise NotImplementedError("trap_holds is called from compiled kernels")
+
+
+TRAPS = Family("model.trap", trap_holds)
+
+
+# -- events along the bounce -----------------------------------------------------
+
+
+@nb.njit(cache=True)
+def recontact(pair, r, tx, ty, tz, bx, by, bz):
+    """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none."""
+    one = pair.one.segs
+    two = pair.two.segs
+    best = np.inf
+    bi = -1
+    bj = -1
+    for j in range(two.shape[0]):
+        q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, two[j])
+        for i in range(one.shape[0]):
+            a = one[i]
+            lo, hi = pair_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,
+                                   bx, by, bz, pair.rho, pair.tau2[i, j])
+            if lo > hi or hi <= pair.eps:
+                continue
+            s = max(lo, 0.0)
+            if s < best:
+                best = s
+                bi = i
+                bj = j
+    return best, bi, bj
+
+
+@nb.njit(cache=True)
+def _coverage_end(los, his, start, count, eps):
+    """End of the union of intervals that grows from those holding s = 0 (0 if none does)."""
+    cur = -np.inf
+    for j in range(count):
+        if start[j]:
+            cur = max(cur, his[j])
+    if cur == -np.inf:
+        return 0.0
+    changed = True
+    while changed:
+        changed = False
+        for j in range(count):
+            if los[j] <= cur + eps and his[j] > cur:
+                cur = his[j]
+                changed = True
+    return cur
+
+
+@nb.njit(inline="always")
+def _store(los, his, start, count, lo, hi, at_zero):
+    """Keep an interval (one that holds s = 0 by the exact test is widened to hold it)."""
+    if at_zero:
+        los[count] = min(lo, 0.0)
+        his[count] = max(hi, 0.0)
+        start[count] = True
+        return count + 1
+    if lo <= hi:
+        los[count] = lo
+        his[count] = hi
+        start[count] = False
+        return count + 1
+    return count
+
+
+@nb.njit(cache=True)
+def escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
+    """Translation along b at which the reciprocal engagement is lost, s_e (0 if not engaged)."""
+    one = pair.one
+    two = pair.two
+    rf = pair.radius_f
+    rb = pair.radius_b
+    count = 0
+    for j in range(two.segs.shape[0]):
+        p0x, p0y, p0z, p1x, p1y, p1z = pose_segment(r, tx, ty, tz, two.segs[j])
+        for f in range(one.tris.shape[0]):
+            c = one.tris[f]
+            lo, hi = meet_interval(p0x, p0y, p0z, p1x, p1y, p1z, bx, by, bz, c[0, 0], c[0, 1], c[0, 2],
+                                   c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2], rf)
+            hit = meets(p0x, p0y, p0z, p1x, p1y, p1z, c[0, 0], c[0, 1], c[0, 2], c[1, 0], c[1, 1], c[1, 2],
+                        c[2, 0], c[2, 1], c[2, 2], rf)[0]
+            count = _store(los, his, start, count, lo, hi, hit)
+    s_e = _coverage_end(los, his, start, count, pair.eps)
+    count = 0
+    for f in range(two.tris.shape[0]):
+        c = two.tris[f]
+        ax, ay, az = pose_point(r, tx, ty, tz, c[0, 0], c[0, 1], c[0, 2])
+        bbx, bby, bbz = pose_point(r, tx, ty, tz, c[1, 0], c[1, 1], c[1, 2])
+        cx, cy, cz = pose_point(r, tx, ty, tz, c[2, 0], c[2, 1], c[2, 2])
+        for i in range(one.segs.shape[0]):
+            a = one.segs[i]
+            # the net of 2 moves along b: the segment of 1 moves along -b against it
+            lo, hi = meet_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], -bx, -by, -bz,
+                                   ax, ay, az, bbx, bby, bbz, cx, cy, cz, rb)
+            hit = meets(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], ax, ay, az, bbx, bby, bbz,
+                        cx, cy, cz, rb)[0]
+            count = _store(los, his, start, count, lo, hi, hit)
+    return min(s_e, _coverage_end(los, his, start, count, pair.eps))
+
+
+@nb.njit(cache=True)
+def crossing_motion(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau):
+    """Crossing point x(0) of branch ``fseg`` in the plane of net triangle ``ftri`` and its velocity x'(s).
+
+    Returns (x0, y0, z0, vx, vy, vz, ok); ``ok`` is False when the branch is
+    parallel to the plane (no crossing point).
+    """
+    p0x, p0y, p0z, p1x, p1y, p1z = pose_segment(r, tx, ty, tz, pair.two.segs[fseg])
+    ex = p1x - p0x
+    ey = p1y - p0y
+    ez = p1z - p0z
+    t = pair.one.tris[ftri]
+    mx, my, mz = cross(t[1, 0] - t[0, 0], t[1, 1] - t[0, 1], t[1, 2] - t[0, 2],
+                       t[2, 0] - t[0, 0], t[2, 1] - t[0, 1], t[2, 2] - t[0, 2])
+    me = dot(mx, my, mz, ex, ey, ez)
+    if me == 0.0 or ftau != ftau:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False
+    # translating by s b, the segment parameter on the plane moves by -(m.b / m.e) s
+    f = dot(mx, my, mz, bx, by, bz) / me
+    return p0x + ftau * ex, p0y + ftau * ey, p0z + ftau * ez, bx - f * ex, by - f * ey, bz - f * ez, True
+
+
+@nb.njit(cache=True)
+def nearest_corner(one, net, x, y, z):
+    """Index of the enclosed corner of ``net`` nearest to (x, y, z); -1 if the net has none."""
+    best = np.inf
+    bc = -1
+    for c in range(one.corners.shape[0]):
+        if one.corner_net[c] != net:
+            continue
+        d2 = (one.corners[c, 0] - x) ** 2 + (one.corners[c, 1] - y) ** 2 + (one.corners[c, 2] - z) ** 2
+        if d2 < best:
+            best = d2
+            bc = c
+    return bc
+
+
+# -- the rules ---------------------------------------------------------------------
+
+
+class Blocked(NamedTuple):
+    """Renewed contact before the engagement is lost."""
+
+
+class Corner(NamedTuple):
+    """The crossing point moves toward the nearest enclosed corner of its net."""
+
+
+class Wedged(NamedTuple):
+    """Blocked, and the renewed contact is on a backbone edge of the nearest corner."""
+
+
+class Sector(NamedTuple):
+    """Blocked, and the crossing point stays in the nearest corner's Voronoi cell up to the renewed contact."""
+
+
+@TRAPS.rule("blocked", Blocked)
+@nb.njit(cache=True)
+def blocked(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
+    """s_c < s_e."""
+    s_c = recontact(pair, r, tx, ty, tz, bx, by, bz)[0]
+    if s_c == np.inf:
+        return False
+    return s_c < escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start)
+
+
+@TRAPS.rule("corner", Corner)
+@nb.njit(cache=True)
+def corner(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
+    """x'(0) . (c - x(0)) > 0 for the nearest enclosed corner c."""
+    x, y, z, vx, vy, vz, ok = crossing_motion(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau)
+    if not ok:
+        return False
+    c = nearest_corner(pair.one, pair.one.tri_net[ftri], x, y, z)
+    if c < 0:
+        return False
+    k = pair.one.corners[c]
+    return dot(vx, vy, vz, k[0] - x, k[1] - y, k[2] - z) > 0.0
+
+
+@nb.njit(cache=True)
+def _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
+    """The common part of ``wedged`` and ``sector``: (s_c, x(0), x'(s), c) if blocked with a nearest corner c.
+
+    c = -1 when the bounce is not blocked, the branch is parallel to the
+    net's plane or the net has no corner.
+    """
+    s_c = recontact(pair, r, tx, ty, tz, bx, by, bz)[0]
+    if s_c == np.inf or not s_c < escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
+        return s_c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1
+    x, y, z, vx, vy, vz, ok = crossing_motion(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau)
+    if not ok:
+        return s_c, x, y, z, vx, vy, vz, -1
+    return s_c, x, y, z, vx, vy, vz, nearest_corner(pair.one, pair.one.tri_net[ftri], x, y, z)
+
+
+@TRAPS.rule("wedged", Wedged)
+@nb.njit(cache=True)
+def wedged(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
+    """s_c < s_e, and a pair that first touches again at s_c has its segment of 1 on the nearest corner."""
+    s_c, x, y, z, vx, vy, vz, c = _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his,
+                                                       start)
+    if c < 0:
+        return False
+    edges = pair.one.corner_edges[c]
+    one = pair.one.segs
+    two = pair.two.segs
+    for j in range(two.shape[0]):
+        q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, two[j])
+        for e in range(edges.shape[0]):
+            i = edges[e]
+            if i < 0:
+                continue
+            a = one[i]
+            lo, hi = pair_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,
+                                   bx, by, bz, pair.rho, pair.tau2[i, j])
+            if lo <= hi and hi > pair.eps and max(lo, 0.0) <= s_c + pair.eps:
+                return True
+    return False
+
+
+@TRAPS.rule("sector", Sector)
+@nb.njit(cache=True)
+def sector(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
+    """s_c < s_e, and x(s_c) lies in the Voronoi cell of the nearest corner among the net's corners."""
+    s_c, x, y, z, vx, vy, vz, c = _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his,
+                                                       start)
+    if c < 0:
+        return False
+    one = pair.one
+    net = one.tri_net[ftri]
+    x += s_c * vx
+    y += s_c * vy
+    z += s_c * vz
+    k = one.corners[c]
+    dk = (k[0] - x) ** 2 + (k[1] - y) ** 2 + (k[2] - z) ** 2
+    for o in range(one.corners.shape[0]):
+        if o == c or one.corner_net[o] != net:
+            continue
+        if (one.corners[o, 0] - x) ** 2 + (one.corners[o, 1] - y) ** 2 + (one.corners[o, 2] - z) ** 2 < dk:
+            return False
+    return True
