@@ -274,9 +274,9 @@ def test_throw_limit_known_answer(distance, limit):
     # cos(psi_L) = (D^2 + L^2 - 1) / (2 D L) for D - 1 <= L <= sqrt(D^2 - 1)
     d = distance
     exact = 0.5 * (1 - (d * d + limit * limit - 1) / (2 * d * limit))
-    pair, smp, b, t = ThrowBounceTangle().kernel_arguments(sphere(1.0), d, ("p_v",))
+    pair, smp, director, b, t = ThrowBounceTangle().kernel_arguments(sphere(1.0), d, ("p_v",))
     smp = smp._replace(throw_limit=limit)
-    hits = [kt.tbt_samples(pair, smp, b, t, ks.chunk_key(3, c, 2), 25000)[:, kt.COLUMNS.index("hit")]
+    hits = [kt.tbt_samples(pair, smp, director, b, t, ks.chunk_key(3, c, 2), 25000)[:, kt.COLUMNS.index("hit")]
             for c in range(4)]
     hits = np.concatenate(hits)
     assert abs(hits.mean() - exact) < Z * hits.std() / math.sqrt(len(hits))

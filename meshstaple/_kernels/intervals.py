@@ -39,7 +39,7 @@ from meshstaple._kernels.geometry import clip_slab, cross, dot, ray_cylinder, ra
 _EPS = 2.0 ** -52
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def prism_threshold(rho, length):
     r"""Squared sine below which a segment pair counts as parallel, :math:`\tau^2`.
 
@@ -62,7 +62,7 @@ def triangle_edge(k, ax, ay, az, bx, by, bz, cx, cy, cz):
     return cx, cy, cz, ax, ay, az
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _hull(lo, hi, l, h):
     """Hull of [lo, hi] and a piece [l, h] (skipped when empty)."""
     if l <= h:
@@ -101,15 +101,23 @@ def pair_interval(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux
     lo = np.inf
     hi = -np.inf
     # End point - end point: balls about the vertices of P.
-    lo, hi = _hull(lo, hi, *ray_sphere(ux, uy, uz, v00x, v00y, v00z, rho))
-    lo, hi = _hull(lo, hi, *ray_sphere(ux, uy, uz, v10x, v10y, v10z, rho))
-    lo, hi = _hull(lo, hi, *ray_sphere(ux, uy, uz, v01x, v01y, v01z, rho))
-    lo, hi = _hull(lo, hi, *ray_sphere(ux, uy, uz, v11x, v11y, v11z, rho))
+    l, h = ray_sphere(ux, uy, uz, v00x, v00y, v00z, rho)
+    lo, hi = _hull(lo, hi, l, h)
+    l, h = ray_sphere(ux, uy, uz, v10x, v10y, v10z, rho)
+    lo, hi = _hull(lo, hi, l, h)
+    l, h = ray_sphere(ux, uy, uz, v01x, v01y, v01z, rho)
+    lo, hi = _hull(lo, hi, l, h)
+    l, h = ray_sphere(ux, uy, uz, v11x, v11y, v11z, rho)
+    lo, hi = _hull(lo, hi, l, h)
     # End point - interior: cylinders about the edges of P.
-    lo, hi = _hull(lo, hi, *ray_cylinder(ux, uy, uz, v00x, v00y, v00z, eax, eay, eaz, rho))
-    lo, hi = _hull(lo, hi, *ray_cylinder(ux, uy, uz, v01x, v01y, v01z, eax, eay, eaz, rho))
-    lo, hi = _hull(lo, hi, *ray_cylinder(ux, uy, uz, v00x, v00y, v00z, -ebx, -eby, -ebz, rho))
-    lo, hi = _hull(lo, hi, *ray_cylinder(ux, uy, uz, v10x, v10y, v10z, -ebx, -eby, -ebz, rho))
+    l, h = ray_cylinder(ux, uy, uz, v00x, v00y, v00z, eax, eay, eaz, rho)
+    lo, hi = _hull(lo, hi, l, h)
+    l, h = ray_cylinder(ux, uy, uz, v01x, v01y, v01z, eax, eay, eaz, rho)
+    lo, hi = _hull(lo, hi, l, h)
+    l, h = ray_cylinder(ux, uy, uz, v00x, v00y, v00z, -ebx, -eby, -ebz, rho)
+    lo, hi = _hull(lo, hi, l, h)
+    l, h = ray_cylinder(ux, uy, uz, v10x, v10y, v10z, -ebx, -eby, -ebz, rho)
+    lo, hi = _hull(lo, hi, l, h)
     # Interior - interior: the prism over P, unless A and B are nearly parallel.
     nx, ny, nz = cross(eax, eay, eaz, ebx, eby, ebz)
     nn = dot(nx, ny, nz, nx, ny, nz)
@@ -222,20 +230,15 @@ def surface_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz,
     and :func:`crossing_interval`, and the hull of their intervals is exact.
     """
     lo, hi = crossing_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz)
-    lo, hi = _hull(lo, hi, *_face_interval(px, py, pz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r))
-    lo, hi = _hull(lo, hi, *_face_interval(qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r))
+    l, h = _face_interval(px, py, pz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r)
+    lo, hi = _hull(lo, hi, l, h)
+    l, h = _face_interval(qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r)
+    lo, hi = _hull(lo, hi, l, h)
     lseg = math.sqrt(dot(qx - px, qy - py, qz - pz, qx - px, qy - py, qz - pz))
     for k in range(3):
         vx, vy, vz, wx, wy, wz = triangle_edge(k, ax, ay, az, bx, by, bz, cx, cy, cz)
         ledge = math.sqrt(dot(wx - vx, wy - vy, wz - vz, wx - vx, wy - vy, wz - vz))
-        lo, hi = _hull(lo, hi, *pair_interval(vx, vy, vz, wx, wy, wz, px, py, pz, qx, qy, qz, ux, uy, uz, r,
-                                              prism_threshold(r, lseg + ledge)))
+        l, h = pair_interval(vx, vy, vz, wx, wy, wz, px, py, pz, qx, qy, qz, ux, uy, uz, r,
+                             prism_threshold(r, lseg + ledge))
+        lo, hi = _hull(lo, hi, l, h)
     return lo, hi
-
-
-@nb.njit(cache=True)
-def meet_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r):
-    """The interval of the crossing rule: :func:`crossing_interval` for r = 0, else :func:`surface_interval`."""
-    if r > 0.0:
-        return surface_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r)
-    return crossing_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz)

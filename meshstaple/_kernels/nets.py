@@ -4,7 +4,8 @@ Engagement (paper, Sec. 3) needs (i) a branch of particle 2 through a net of
 particle 1 (*forward*) and (ii) a branch of particle 1 through a net of
 particle 2 (*backward*). Both are tested in particle 1's body frame: particle
 2's segments and net triangles are posed by (R, t). Each segment-triangle
-test is :func:`~meshstaple._kernels.geometry.segment_crosses_triangle`,
+test is the crossing rule's (:mod:`meshstaple._kernels.crossings`): for
+centrelines :func:`~meshstaple._kernels.geometry.segment_crosses_triangle`,
 exact in sign for the posed doubles. Callers pass only non-degenerate net
 triangles (zero-area ones never cross, and posing must not turn them into
 slivers that would).
@@ -19,31 +20,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from meshstaple._kernels.geometry import cross, dot, segment_crosses_triangle, segment_triangle_dist2
+from meshstaple._kernels.crossings import branch_meets
 from meshstaple._kernels.overlap import matrix9, pose_point, pose_segment
-
-
-@nb.njit(cache=True)
-def meets(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz, radius):
-    """Does the branch [p, q] meet the net triangle (a, b, c)? Returns (meets, tau).
-
-    ``radius == 0`` (centreline crossing): the exact
-    :func:`~meshstaple._kernels.geometry.segment_crosses_triangle`, tau the
-    crossing's parameter along the segment. ``radius > 0`` (the branch as a
-    solid wire of that radius): the segment-triangle distance is below the
-    radius, and tau is where the segment's line meets the triangle's plane
-    (NaN for a segment parallel to it).
-    """
-    if radius == 0.0:
-        return segment_crosses_triangle(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz)
-    d2 = segment_triangle_dist2(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz)
-    if not d2 < radius * radius:
-        return False, 0.0
-    nx, ny, nz = cross(bx - ax, by - ay, bz - az, cx - ax, cy - ay, cz - az)
-    ne = dot(nx, ny, nz, qx - px, qy - py, qz - pz)
-    if ne == 0.0:
-        return True, np.nan
-    return True, dot(nx, ny, nz, ax - px, ay - py, az - pz) / ne
 
 
 @nb.njit(cache=True)
@@ -57,7 +35,7 @@ def _record(n, limit, seg, tri, tau, out_seg, out_tri, out_tau):
 
 
 @nb.njit(cache=True)
-def _forward(segs2, tris1, r, tx, ty, tz, radius, out_seg, out_tri, out_tau, limit):
+def _forward(segs2, tris1, r, tx, ty, tz, crossing, radius, out_seg, out_tri, out_tau, limit):
     """Posed segments of 2 against fixed triangles of 1.
 
     Returns (count, segment, triangle, tau) of the first crossing, (0, -1, -1,
@@ -72,8 +50,8 @@ def _forward(segs2, tris1, r, tx, ty, tz, radius, out_seg, out_tri, out_tau, lim
         p0x, p0y, p0z, p1x, p1y, p1z = pose_segment(r, tx, ty, tz, segs2[j])
         for f in range(tris1.shape[0]):
             c = tris1[f]
-            hit, tau = meets(p0x, p0y, p0z, p1x, p1y, p1z, c[0, 0], c[0, 1], c[0, 2],
-                             c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2], radius)
+            hit, tau = branch_meets(crossing, p0x, p0y, p0z, p1x, p1y, p1z, c[0, 0], c[0, 1], c[0, 2],
+                                    c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2], radius)
             if hit:
                 if n == 0:
                     fs, ft, fa = j, f, tau
@@ -84,7 +62,7 @@ def _forward(segs2, tris1, r, tx, ty, tz, radius, out_seg, out_tri, out_tau, lim
 
 
 @nb.njit(cache=True)
-def _backward(segs1, tris2, r, tx, ty, tz, radius, out_seg, out_tri, out_tau, limit):
+def _backward(segs1, tris2, r, tx, ty, tz, crossing, radius, out_seg, out_tri, out_tau, limit):
     """Fixed segments of 1 against posed triangles of 2; as :func:`_forward`."""
     n = 0
     fs = -1
@@ -97,8 +75,8 @@ def _backward(segs1, tris2, r, tx, ty, tz, radius, out_seg, out_tri, out_tau, li
         cx, cy, cz = pose_point(r, tx, ty, tz, c[2, 0], c[2, 1], c[2, 2])
         for i in range(segs1.shape[0]):
             a = segs1[i]
-            hit, tau = meets(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2],
-                             ax, ay, az, bx, by, bz, cx, cy, cz, radius)
+            hit, tau = branch_meets(crossing, a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2],
+                                    ax, ay, az, bx, by, bz, cx, cy, cz, radius)
             if hit:
                 if n == 0:
                     fs, ft, fa = i, f, tau
@@ -109,28 +87,30 @@ def _backward(segs1, tris2, r, tx, ty, tz, radius, out_seg, out_tri, out_tau, li
 
 
 @nb.njit(cache=True)
-def pose_engagement(segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f, radius_b, r, tx, ty, tz):
+def pose_engagement(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, r, tx, ty, tz):
     """Reciprocal engagement of one pose (row-major 9-tuple r and t).
 
     Returns (segment, triangle, tau, backward): the first forward crossing (a
     segment of 2 through a triangle of 1; segment -1 if none) and whether a
     segment of 1 crosses a net of 2. The backward test runs only when some
-    forward crossing exists. ``radius_f``, ``radius_b``: the radii of the
-    branches of 2 and of 1 (0 for centreline crossings, see :func:`meets`).
+    forward crossing exists. ``crossing``: a rule of
+    :data:`~meshstaple._kernels.crossings.CROSSINGS`; ``radius_f``,
+    ``radius_b``: the radii of the branches of 2 and of 1 (read by the
+    ``surface`` rule).
     """
     none_i = np.empty(0, dtype=np.int64)
     none_f = np.empty(0)
     d2 = tx * tx + ty * ty + tz * tz
     if not d2 < reach_f * reach_f:
         return -1, -1, 0.0, False
-    n, fs, ft, fa = _forward(segs2, tris1, r, tx, ty, tz, radius_f, none_i, none_i, none_f, 0)
+    n, fs, ft, fa = _forward(segs2, tris1, r, tx, ty, tz, crossing, radius_f, none_i, none_i, none_f, 0)
     if n == 0 or not d2 < reach_b * reach_b:
         return fs, ft, fa, False
-    return fs, ft, fa, _backward(segs1, tris2, r, tx, ty, tz, radius_b, none_i, none_i, none_f, 0)[0] > 0
+    return fs, ft, fa, _backward(segs1, tris2, r, tx, ty, tz, crossing, radius_b, none_i, none_i, none_f, 0)[0] > 0
 
 
 @nb.njit(cache=True)
-def pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f, radius_b, r, tx, ty, tz):
+def pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, r, tx, ty, tz):
     """(forward, backward) for one pose given as a row-major 9-tuple r and t."""
     d2 = tx * tx + ty * ty + tz * tz
     none_i = np.empty(0, dtype=np.int64)
@@ -138,35 +118,38 @@ def pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f, radiu
     fwd = False
     bwd = False
     if d2 < reach_f * reach_f:
-        fwd = _forward(segs2, tris1, r, tx, ty, tz, radius_f, none_i, none_i, none_f, 0)[0] > 0
+        fwd = _forward(segs2, tris1, r, tx, ty, tz, crossing, radius_f, none_i, none_i, none_f, 0)[0] > 0
     if d2 < reach_b * reach_b:
-        bwd = _backward(segs1, tris2, r, tx, ty, tz, radius_b, none_i, none_i, none_f, 0)[0] > 0
+        bwd = _backward(segs1, tris2, r, tx, ty, tz, crossing, radius_b, none_i, none_i, none_f, 0)[0] > 0
     return fwd, bwd
 
 
 @nb.njit(cache=True)
-def net_crossing_pose(segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f, radius_b, rotation, translation):
+def net_crossing_pose(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, rotation,
+                      translation):
     """(forward, backward) for one pose, rotation (3, 3) and translation (3,)."""
     t = translation
-    return pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f, radius_b, matrix9(rotation),
-                          t[0], t[1], t[2])
+    return pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b,
+                          matrix9(rotation), t[0], t[1], t[2])
 
 
 @nb.njit(cache=True, parallel=True)
-def net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f, radius_b, rotations, translations):
+def net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, rotations,
+                       translations):
     """(k,) forward and (k,) backward bools for poses (k, 3, 3), (k, 3)."""
     k = rotations.shape[0]
     fwd = np.empty(k, dtype=np.bool_)
     bwd = np.empty(k, dtype=np.bool_)
     for p in nb.prange(k):
         t = translations[p]
-        fwd[p], bwd[p] = pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f, radius_b,
+        fwd[p], bwd[p] = pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b,
                                         matrix9(rotations[p]), t[0], t[1], t[2])
     return fwd, bwd
 
 
 @nb.njit(cache=True)
-def _crossing_table(segs_fixed, tris_fixed, segs_moving, tris_moving, forward, radius, rotations, translations):
+def _crossing_table(segs_fixed, tris_fixed, segs_moving, tris_moving, forward, crossing, radius, rotations,
+                    translations):
     """Every crossing of every pose, in pose order: (pose, segment, triangle, tau)."""
     k = rotations.shape[0]
     counts = np.zeros(k, dtype=np.int64)
@@ -176,10 +159,11 @@ def _crossing_table(segs_fixed, tris_fixed, segs_moving, tris_moving, forward, r
         r = matrix9(rotations[p])
         t = translations[p]
         if forward:
-            counts[p] = _forward(segs_moving, tris_fixed, r, t[0], t[1], t[2], radius, none_i, none_i, none_f, -1)[0]
+            counts[p] = _forward(segs_moving, tris_fixed, r, t[0], t[1], t[2], crossing, radius, none_i, none_i,
+                                 none_f, -1)[0]
         else:
-            counts[p] = _backward(segs_fixed, tris_moving, r, t[0], t[1], t[2], radius, none_i, none_i, none_f,
-                                  -1)[0]
+            counts[p] = _backward(segs_fixed, tris_moving, r, t[0], t[1], t[2], crossing, radius, none_i, none_i,
+                                  none_f, -1)[0]
     n = counts.sum()
     pose = np.empty(n, dtype=np.int64)
     seg = np.empty(n, dtype=np.int64)
@@ -194,17 +178,17 @@ def _crossing_table(segs_fixed, tris_fixed, segs_moving, tris_moving, forward, r
         t = translations[p]
         pose[at:at + c] = p
         if forward:
-            _forward(segs_moving, tris_fixed, r, t[0], t[1], t[2], radius, seg[at:at + c], tri[at:at + c],
+            _forward(segs_moving, tris_fixed, r, t[0], t[1], t[2], crossing, radius, seg[at:at + c], tri[at:at + c],
                      tau[at:at + c], c)
         else:
-            _backward(segs_fixed, tris_moving, r, t[0], t[1], t[2], radius, seg[at:at + c], tri[at:at + c],
+            _backward(segs_fixed, tris_moving, r, t[0], t[1], t[2], crossing, radius, seg[at:at + c], tri[at:at + c],
                       tau[at:at + c], c)
         at += c
     return pose, seg, tri, tau
 
 
 @nb.njit(cache=True)
-def net_crossing_table(segs1, tris1, segs2, tris2, radius_f, radius_b, rotations, translations):
+def net_crossing_table(segs1, tris1, segs2, tris2, crossing, radius_f, radius_b, rotations, translations):
     """All crossings, for detail queries (small k).
 
     Returns (fpose, fseg, ftri, ftau, bpose, bseg, btri, btau): for forward
@@ -212,6 +196,6 @@ def net_crossing_table(segs1, tris1, segs2, tris2, radius_f, radius_b, rotations
     crossing's parameter along the segment; for backward ones the segment of
     1 and the triangle of 2.
     """
-    fp, fs, ft, fa = _crossing_table(segs1, tris1, segs2, tris2, True, radius_f, rotations, translations)
-    bp, bs, bt, ba = _crossing_table(segs1, tris1, segs2, tris2, False, radius_b, rotations, translations)
+    fp, fs, ft, fa = _crossing_table(segs1, tris1, segs2, tris2, True, crossing, radius_f, rotations, translations)
+    bp, bs, bt, ba = _crossing_table(segs1, tris1, segs2, tris2, False, crossing, radius_b, rotations, translations)
     return fp, fs, ft, fa, bp, bs, bt, ba

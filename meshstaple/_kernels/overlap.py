@@ -36,7 +36,7 @@ from meshstaple._kernels.rotations import ball_point, uniform_rotation
 from meshstaple._kernels.sampling import uniform
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def pose_point(r, tx, ty, tz, x, y, z):
     """R (x, y, z) + t for a row-major 9-tuple R."""
     return (r[0] * x + r[1] * y + r[2] * z + tx,
@@ -44,7 +44,7 @@ def pose_point(r, tx, ty, tz, x, y, z):
             r[6] * x + r[7] * y + r[8] * z + tz)
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def pose_segment(r, tx, ty, tz, seg):
     """End points of segment ``seg`` (2, 3) posed by (r, t), as a 6-tuple."""
     q0x, q0y, q0z = pose_point(r, tx, ty, tz, seg[0, 0], seg[0, 1], seg[0, 2])
@@ -52,7 +52,7 @@ def pose_segment(r, tx, ty, tz, seg):
     return q0x, q0y, q0z, q1x, q1y, q1z
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def matrix9(rot):
     """(3, 3) array -> row-major 9-tuple."""
     return (rot[0, 0], rot[0, 1], rot[0, 2], rot[1, 0], rot[1, 1], rot[1, 2], rot[2, 0], rot[2, 1], rot[2, 2])

@@ -40,7 +40,8 @@ class Rule:
     params : type
         Its NamedTuple of parameters.
     kernel : numba dispatcher
-        The compiled rule; its first argument is a ``params`` instance.
+        The compiled rule (of the family's first operation); its first
+        argument is a ``params`` instance.
     uniforms : int
         Random numbers one call may consume (its width in the counter layout).
     """
@@ -52,44 +53,50 @@ class Rule:
 
 
 class Family:
-    """A named set of rules, with a dispatcher usable inside compiled code.
+    """A named set of rules, with dispatchers usable inside compiled code.
 
     Parameters
     ----------
     key : str
         The config key that chooses among them (for error messages).
-    stub : callable
-        A plain Python function with the kernels' signature; calls to it in
+    *operations : callable
+        Plain Python functions with the kernels' signatures (a family may
+        have several, e.g. a test and its interval); calls to them in
         compiled code dispatch on the rule's type.
     """
 
-    def __init__(self, key: str, stub):
+    def __init__(self, key: str, *operations):
         self.key = key
         self.rules: dict[str, Rule] = {}
-        self._by_params: dict[type, Rule] = {}
-        family = self
+        self.operations = operations
+        self._kernels: dict[tuple, object] = {}
+        for op in operations:
+            self._install(op)
 
-        @overload(stub)
+    def _install(self, op):
+        kernels = self._kernels
+
+        @overload(op)
         def _dispatch(rule, *args):
             if not isinstance(rule, (types.NamedTuple, types.NamedUniTuple)):
                 return None
-            entry = family._by_params.get(rule.instance_class)
-            if entry is None:
+            kernel = kernels.get((op, rule.instance_class))
+            if kernel is None:
                 return None
-            kernel = entry.kernel
 
             def impl(rule, *args):
                 return kernel(rule, *args)
 
             return impl
 
-    def rule(self, name: str, params: type, uniforms: int = 0):
-        """Decorator registering a compiled rule under ``name``."""
+    def rule(self, name: str, params: type, uniforms: int = 0, operation=None):
+        """Decorator registering a compiled rule under ``name`` (for ``operation``, by default the first)."""
+        op = operation if operation is not None else self.operations[0]
 
         def register(kernel):
-            entry = Rule(name, params, kernel, uniforms)
-            self.rules[name] = entry
-            self._by_params[params] = entry
+            if name not in self.rules:
+                self.rules[name] = Rule(name, params, kernel, uniforms)
+            self._kernels[(op, params)] = kernel
             return kernel
 
         return register

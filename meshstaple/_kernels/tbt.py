@@ -45,8 +45,9 @@ from meshstaple._kernels.toi import chain_impact, impact_contact
 from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
-    "Body", "Pair", "Layout", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
-    "stage_block", "trap_block", "tbt_samples", "tbt_detail", "overlaps_at", "throw_distances", "engaged_at", "traps_at",
+    "Body", "Pair", "Layout", "Director", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
+    "director_layout", "stage_block", "trap_block", "tbt_samples", "tbt_detail", "overlaps_at", "throw_distances",
+    "engaged_at", "traps_at",
 ]
 
 BLOCK = 64
@@ -82,8 +83,9 @@ class Pair(NamedTuple):
 
     rho : r1 + r2; reach : sum of bounding radii; tau2 : (m1, m2) prism
     thresholds (:func:`~meshstaple._kernels.toi.pair_thresholds`); reach_f,
-    reach_b : net-crossing early-out radii; radius_f, radius_b : radii of the
-    branches of 2 and of 1 in the crossing test (0: centreline); eps :
+    reach_b : net-crossing early-out radii; crossing : the crossing rule
+    (:data:`~meshstaple._kernels.crossings.CROSSINGS`); radius_f, radius_b :
+    radii of the branches of 2 and of 1 (read by ``surface``); eps :
     tolerance of "moving apart" and of joining crossing intervals [length].
     """
 
@@ -94,29 +96,39 @@ class Pair(NamedTuple):
     tau2: np.ndarray
     reach_f: float
     reach_b: float
+    crossing: tuple
     radius_f: float
     radius_b: float
     eps: float
 
 
 class Layout(NamedTuple):
-    """Where the uniforms of placement i live.
+    """Where the uniforms of placement i live: counter ``i * stride + offset``.
 
-    Counter ``i * stride + offset``, the offsets in order: ``ROTATION`` (3
-    uniforms, the relative rotation), ``PLACEMENT`` (2, the point on the
-    sphere), ``THROW`` (2 for K = 1, the throw direction; 3 for K > 1, the
-    rotation of the direction set), then ``bounce`` + j ``bounce_width`` for
-    the bounce of throw j. The extra director draws of the placement
-    weighting (2 uniforms each) live apart, from counter ``director + i *
-    director_stride``, so that both weightings draw the same placements and
-    throws.
+    The offsets, in order: ``ROTATION`` (3 uniforms, the relative rotation),
+    ``PLACEMENT`` (2, the point on the sphere), ``THROW`` (2 for K = 1, the
+    throw direction; 3 for K > 1, the rotation of the direction set), then
+    ``bounce`` + j ``bounce_width`` for the bounce of throw j. The director
+    draws of the placement weighting live apart (:class:`Director`), so that
+    both weightings draw the same placements and throws.
     """
 
     stride: int
     bounce: int
     bounce_width: int
-    director: int
-    director_stride: int
+
+
+class Director(NamedTuple):
+    """The placement weighting's director draws: at most ``draws``, 2 uniforms each.
+
+    Draw k of placement i uses counters ``base + i * stride + 2 k`` (with
+    K = 1 the throw itself is draw 0 and k counts from 1). Passing None
+    instead selects the throw weighting, and its code is then not compiled.
+    """
+
+    draws: int
+    base: int
+    stride: int
 
 
 ROTATION = 0
@@ -127,8 +139,8 @@ BOUNCE = 8
 DIRECTOR = 2 ** 62
 
 
-def counter_layout(directions: int, bounce_width: int, director_draws: int = 0) -> Layout:
-    """The counter layout of a run (the only place it is defined).
+def counter_layout(directions: int, bounce_width: int) -> Layout:
+    """The counter layout of a run's placements (the only place it is defined).
 
     Parameters
     ----------
@@ -136,15 +148,16 @@ def counter_layout(directions: int, bounce_width: int, director_draws: int = 0) 
         K, throws per placement.
     bounce_width : int
         Uniforms of one bounce draw (the bounce rule's ``uniforms``).
-    director_draws : int
-        Extra director draws per placement (placement weighting).
     """
-    return Layout(BOUNCE + directions * bounce_width, BOUNCE, bounce_width, DIRECTOR, 2 * director_draws)
+    return Layout(BOUNCE + directions * bounce_width, BOUNCE, bounce_width)
+
+
+def director_layout(directions: int, draws: int) -> Director:
+    """The counters of the placement weighting's ``draws`` director draws per placement."""
+    return Director(draws, DIRECTOR, 2 * max(draws - (1 if directions == 1 else 0), 0))
 
 
 WEIGHTINGS = ("throw", "placement")
-THROW_WEIGHTED = 0
-PLACEMENT_WEIGHTED = 1
 
 
 class Sampling(NamedTuple):
@@ -155,10 +168,10 @@ class Sampling(NamedTuple):
     :func:`~meshstaple._kernels.sampling.relative_rotation` mode and rests;
     placement : :func:`~meshstaple._kernels.sampling.sphere_direction` mode;
     directions : (K, 3) float, the throw set (K = 1: one uniform direction);
-    weighting : index into :data:`WEIGHTINGS`; throw_limit : longest throw
-    that counts as a hit [length] (inf: none); draws : director draws of the
-    placement weighting; need_engage, need_bounce : which stages run; layout :
-    :class:`Layout`.
+    throw_limit : longest throw that counts as a hit [length] (inf: none);
+    need_engage, need_bounce : which stages run; layout : :class:`Layout`.
+    The weighting is the ``director`` argument of the kernels (None: throw
+    weighting; a :class:`Director`: placement weighting).
     """
 
     r_ex: float
@@ -167,9 +180,7 @@ class Sampling(NamedTuple):
     bases: np.ndarray
     placement: int
     directions: np.ndarray
-    weighting: int
     throw_limit: float
-    draws: int
     need_engage: bool
     need_bounce: bool
     layout: Layout
@@ -200,7 +211,7 @@ _D_CONTACT = 21
 # -- the stages ---------------------------------------------------------------------------
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def placement_pose(i, key, smp, rot, tmp1, tmp2):
     """Stage 1: base counter c, rotation r (9-tuple, also in ``rot``) and translation t of placement i.
 
@@ -244,7 +255,8 @@ def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit):
 def engagement(pair, r, tx, ty, tz):
     """Stage 4: (segment, triangle, tau, engaged) of the pose: the first forward crossing and the verdict."""
     fs, ft, fa, backward = pose_engagement(pair.one.segs, pair.one.tris, pair.two.segs, pair.two.tris,
-                                           pair.reach_f, pair.reach_b, pair.radius_f, pair.radius_b, r, tx, ty, tz)
+                                           pair.reach_f, pair.reach_b, pair.crossing, pair.radius_f,
+                                           pair.radius_b, r, tx, ty, tz)
     return fs, ft, fa, fs >= 0 and backward
 
 
@@ -275,17 +287,22 @@ def _put3(row, at, a, b, c):
 
 @nb.njit(cache=True)
 def _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, i, j, throw, contact, ints, row, drow):
-    """Stage 4 of a throw that hits. If engaged and a bounce is needed, store the contact; True if engaged."""
+    """Stage 4 of a throw that hits. If engaged and a bounce is needed, store the contact; True if engaged.
+
+    ``row``: its detail row, or None (then no detail code is compiled).
+    """
     cx = tx + s * ux
     cy = ty + s * uy
     cz = tz + s * uz
     fs, ft, fa, engaged = engagement(pair, r, cx, cy, cz)
-    record = row.shape[0] > 0
-    if not (record or (engaged and smp.need_bounce)):
-        return engaged
-    px, py, pz, nx, ny, nz = impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, i, j,
-                                            pair.one.radius)
-    if record:
+    if row is None:
+        if not (engaged and smp.need_bounce):
+            return engaged
+        nx, ny, nz = impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, i, j,
+                                    pair.one.radius)[3:]
+    else:
+        px, py, pz, nx, ny, nz = impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, i, j,
+                                                pair.one.radius)
         row[4] = 1.0 if engaged else 0.0
         _put3(row, _D_CONTACT + 1, px, py, pz)
         _put3(row, _D_CONTACT + 4, nx, ny, nz)
@@ -315,27 +332,92 @@ def _start_row(row, i, j, accepted, r, tx, ty, tz):
 
 @nb.njit(inline="always")
 def _throw_row(row, ux, uy, uz, s, hit):
-    if row.shape[0] == 0:
-        return
     row[3] = 1.0 if hit else 0.0
     _put3(row, _D_DIR, ux, uy, uz)
     row[_D_CONTACT] = s
 
 
 @nb.njit(cache=True)
-def sample_placement(i, key, pair, smp, rot, tmp1, tmp2, dset, out, contacts, ints, detail):
+def _throws(c, key, pair, smp, r, tx, ty, tz, dset, engage, contacts, ints, detail):
+    """The K throws of a placement; (hits, engaged, stored contacts, first throw's (s, i, j)).
+
+    ``engage``: follow each hitting throw to engagement (throw weighting).
+    """
+    hits = 0
+    engaged = 0
+    stored = 0
+    s0 = np.inf
+    i0 = -1
+    j0 = -1
+    for j in range(smp.directions.shape[0]):
+        ux, uy, uz = _throw_direction(smp, key, c, j, dset)
+        s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+        if detail is not None:
+            if engage:
+                _throw_row(detail[j], ux, uy, uz, s, a >= 0)
+        if j == 0:
+            s0, i0, j0 = s, a, b
+        if a < 0:
+            continue
+        hits += 1
+        if engage:
+            if detail is None:
+                e = _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, j, contacts[stored], ints[stored], None, -1)
+            else:
+                e = _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, j, contacts[stored], ints[stored],
+                            detail[j], j)
+            if e:
+                engaged += 1
+                if smp.need_bounce:
+                    stored += 1
+    return hits, engaged, stored, s0, i0, j0
+
+
+@nb.njit(cache=True)
+def _direct(i, c, key, pair, smp, director, r, tx, ty, tz, dset, contacts, ints, first_throw, detail):
+    """Placement weighting: a director uniform in Omega_v (uniform draws until one hits).
+
+    Returns (found, engaged, stored contacts).
+    """
+    K = smp.directions.shape[0]
+    first = 1 if K == 1 else 0
+    for k in range(director.draws):
+        if k == 0 and first == 1:
+            ux, uy, uz = _throw_direction(smp, key, c, 0, dset)
+            s, a, b = first_throw
+        else:
+            cd = np.uint64(director.base) + np.uint64(i) * np.uint64(director.stride) + np.uint64(2 * (k - first))
+            ux, uy, uz = unit_vector(uniform(key, cd), uniform(key, cd + np.uint64(1)))
+            s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+        if a < 0:
+            continue
+        if detail is None:
+            e = _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, 0, contacts[0], ints[0], None, -1)
+        else:
+            _throw_row(detail[0], ux, uy, uz, s, True)
+            e = _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, 0, contacts[0], ints[0], detail[0], 0)
+        return True, e, 1 if e and smp.need_bounce else 0
+    if detail is not None:
+        detail[0, 3] = 0.0
+    return False, False, 0
+
+
+@nb.njit(cache=True)
+def sample_placement(i, key, pair, smp, director, rot, tmp1, tmp2, dset, out, contacts, ints, detail):
     """Stages 1-4 of placement i.
 
     Fills its row ``out`` (:data:`COLUMNS`, all but ``trapped``), stores the
     engaged contacts that wait for a bounce in ``contacts`` (K, 19) and
-    ``ints`` (K, 4), and, if ``detail`` has rows, those. Returns the number
-    of stored contacts. Independent of the bounce and trap rules, so that a
-    new rule compiles only :func:`bounce_and_trap` and the loops around it.
+    ``ints`` (K, 4), and, if ``detail`` is not None, its detail rows. Returns
+    the number of stored contacts. Independent of the bounce and trap rules,
+    so that a new rule compiles only :func:`trap_block`. ``director``: None
+    (throw weighting) or a :class:`Director`.
     """
     c, r, tx, ty, tz = placement_pose(i, key, smp, rot, tmp1, tmp2)
     overlap = placement_overlaps(pair, r, tx, ty, tz)
-    for d in range(detail.shape[0]):
-        _start_row(detail[d], i, d if smp.weighting == THROW_WEIGHTED else -1, not overlap, r, tx, ty, tz)
+    if detail is not None:
+        for d in range(detail.shape[0]):
+            _start_row(detail[d], i, d if director is None else -1, not overlap, r, tx, ty, tz)
     if overlap:
         return 0
     out[ACCEPTED] = 1.0
@@ -343,64 +425,26 @@ def sample_placement(i, key, pair, smp, rot, tmp1, tmp2, dset, out, contacts, in
     if K > 1:
         haar_rotation(uniform(key, c + np.uint64(THROW)), uniform(key, c + np.uint64(THROW + 1)),
                       uniform(key, c + np.uint64(THROW + 2)), dset)
-    none = np.empty(0)
-    throw_weighted = smp.weighting == THROW_WEIGHTED
-    hits = 0
-    engaged = 0
-    stored = 0
-    s0 = np.inf
-    i0 = -1
-    j0 = -1
-    for j in range(K):
-        ux, uy, uz = _throw_direction(smp, key, c, j, dset)
-        s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
-        row = detail[j] if throw_weighted and detail.shape[0] > 0 else none
-        _throw_row(row, ux, uy, uz, s, a >= 0)
-        if j == 0:
-            s0, i0, j0 = s, a, b
-        if a < 0:
-            continue
-        hits += 1
-        if throw_weighted and smp.need_engage:
-            drow = j if row.shape[0] > 0 else -1
-            if _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, j, contacts[stored], ints[stored], row, drow):
-                engaged += 1
-                if smp.need_bounce:
-                    stored += 1
-    out[HIT] = hits / K
-    if throw_weighted:
+    if director is None:
+        hits, engaged, stored, s0, i0, j0 = _throws(c, key, pair, smp, r, tx, ty, tz, dset, smp.need_engage, contacts,
+                                                    ints, detail)
+        out[HIT] = hits / K
         out[DIRECTED] = hits / K
         out[ENGAGED] = engaged / K
         return stored
-    # Placement weighting: one director per placement, uniform in Omega_v (draws until one hits).
+    hits, engaged, stored, s0, i0, j0 = _throws(c, key, pair, smp, r, tx, ty, tz, dset, False, contacts, ints, detail)
+    out[HIT] = hits / K
     out[DIRECTED] = 1.0
     if not smp.need_engage:
         return 0
-    row = detail[0] if detail.shape[0] > 0 else none
-    first = 1 if K == 1 else 0
-    for k in range(smp.draws):
-        if k == 0 and first == 1:
-            ux, uy, uz = _throw_direction(smp, key, c, 0, dset)
-            s, a, b = s0, i0, j0
-        else:
-            cd = (np.uint64(smp.layout.director) + np.uint64(i) * np.uint64(smp.layout.director_stride)
-                  + np.uint64(2 * (k - first)))
-            ux, uy, uz = unit_vector(uniform(key, cd), uniform(key, cd + np.uint64(1)))
-            s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
-        if a < 0:
-            continue
-        _throw_row(row, ux, uy, uz, s, True)
-        e = _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, a, b, 0, contacts[0], ints[0], row,
-                    0 if row.shape[0] > 0 else -1)
-        out[ENGAGED] = 1.0 if e else 0.0
-        return 1 if e and smp.need_bounce else 0
-    out[UNDIRECTED] = 1.0
-    if row.shape[0] > 0:
-        row[3] = 0.0
-    return 0
+    found, e, stored = _direct(i, c, key, pair, smp, director, r, tx, ty, tz, dset, contacts, ints, (s0, i0, j0),
+                               detail)
+    out[ENGAGED] = 1.0 if e else 0.0
+    out[UNDIRECTED] = 0.0 if found else 1.0
+    return stored
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def bounce_and_trap(pair, smp, bounce, trap, key, i, contact, ints, los, his, start, detail):
     """Stage 5 of a stored engaged contact of placement i: a bounce drawn in Omega_b, and the trap test."""
     k = contact
@@ -411,21 +455,21 @@ def bounce_and_trap(pair, smp, bounce, trap, key, i, contact, ints, los, his, st
                                   k[_C_U + 2])
     trapped = trap_holds(trap, pair, r, k[_C_T], k[_C_T + 1], k[_C_T + 2], bx, by, bz, ints[_I_SEG], ints[_I_TRI],
                          k[_C_TAU], los, his, start)
-    if ints[_I_ROW] >= 0:
+    if detail is not None:
         row = detail[ints[_I_ROW]]
         row[5] = 1.0 if trapped else 0.0
         _put3(row, _D_CONTACT + 7, bx, by, bz)
     return trapped
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _trap_work(pair):
     """The trap test's interval lists (los, his, start), one slot per segment-triangle pair."""
     m = max(pair.two.segs.shape[0] * pair.one.tris.shape[0], pair.one.segs.shape[0] * pair.two.tris.shape[0]) + 1
     return np.empty(m), np.empty(m), np.empty(m, dtype=np.bool_)
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _work(pair, smp):
     """Scratch arrays of one thread: rotations."""
     return np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
@@ -438,18 +482,22 @@ def _contact_buffers(n, directions):
 
 
 @nb.njit(cache=True, nogil=True)
-def stage_block(pair, smp, key, first, out, contacts, ints, owner, detail, per):
+def stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per):
     """Stages 1-4 of placements first .. first + len(out) - 1; the rows ``out`` but their ``trapped``.
 
     Stores the engaged contacts that wait for a bounce (``contacts``,
     ``ints``; ``owner`` gives the row of each) and returns their number.
-    ``per`` detail rows per placement (0: none). Releases the GIL.
+    ``detail``: None, or ``per`` detail rows per placement. Releases the GIL.
     """
     rot, tmp1, tmp2, dset = _work(pair, smp)
     m = 0
     for n in range(out.shape[0]):
-        k = sample_placement(first + n, key, pair, smp, rot, tmp1, tmp2, dset, out[n], contacts[m:], ints[m:],
-                             detail[n * per:(n + 1) * per])
+        if detail is None:
+            k = sample_placement(first + n, key, pair, smp, director, rot, tmp1, tmp2, dset, out[n], contacts[m:],
+                                 ints[m:], None)
+        else:
+            k = sample_placement(first + n, key, pair, smp, director, rot, tmp1, tmp2, dset, out[n], contacts[m:],
+                                 ints[m:], detail[n * per:(n + 1) * per])
         for q in range(k):
             owner[m + q] = n
         m += k
@@ -457,7 +505,7 @@ def stage_block(pair, smp, key, first, out, contacts, ints, owner, detail, per):
 
 
 @nb.njit(cache=True, nogil=True)
-def trap_block(pair, smp, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
+def trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
     """Stage 5 of the m stored contacts of :func:`stage_block`: fills the ``trapped`` column. Releases the GIL.
 
     The only kernel compiled anew for another bounce or trap rule.
@@ -465,44 +513,48 @@ def trap_block(pair, smp, bounce, trap, key, first, out, contacts, ints, owner, 
     los, his, start = _trap_work(pair)
     for k in range(m):
         n = owner[k]
-        if bounce_and_trap(pair, smp, bounce, trap, key, first + n, contacts[k], ints[k], los, his, start,
-                           detail[n * per:(n + 1) * per]):
+        if detail is None:
+            trapped = bounce_and_trap(pair, smp, bounce, trap, key, first + n, contacts[k], ints[k], los, his, start,
+                                      None)
+        else:
+            trapped = bounce_and_trap(pair, smp, bounce, trap, key, first + n, contacts[k], ints[k], los, his, start,
+                                      detail[n * per:(n + 1) * per])
+        if trapped:
             out[n, TRAPPED] += 1.0
-    if smp.weighting == THROW_WEIGHTED:
+    if director is None:
         K = smp.directions.shape[0]
         for n in range(out.shape[0]):
             out[n, TRAPPED] = out[n, TRAPPED] / K
 
 
-def _run_block(pair, smp, bounce, trap, key, first, out, detail, per):
+def _run_block(pair, smp, director, bounce, trap, key, first, out, detail, per):
     contacts, ints, owner = _contact_buffers(len(out), smp.directions.shape[0])
-    m = stage_block(pair, smp, key, first, out, contacts, ints, owner, detail, per)
-    trap_block(pair, smp, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
+    m = stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per)
+    trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
 
 
-def tbt_samples(pair, smp, bounce, trap, key, n):
+def tbt_samples(pair, smp, director, bounce, trap, key, n):
     """(n, len(COLUMNS)) float: one row per placement of the chunk ``key`` (Eqs. 5-7).
 
     Rejected placements are rows of zeros. Every number depends only on
     (key, placement index), never on the thread (:func:`~meshstaple._kernels.threads.run_ranges`).
     """
     out = np.zeros((int(n), len(COLUMNS)))
-    none = np.empty((0, len(DETAIL)))
-    run_ranges(lambda a, b: _run_block(pair, smp, bounce, trap, key, a, out[a:b], none, 0), int(n), BLOCK)
+    run_ranges(lambda a, b: _run_block(pair, smp, director, bounce, trap, key, a, out[a:b], None, 0), int(n), BLOCK)
     return out
 
 
-def tbt_detail(pair, smp, bounce, trap, key, first, n):
+def tbt_detail(pair, smp, director, bounce, trap, key, first, n):
     """Rows of placements first .. first + n - 1 of chunk ``key``, and their followed throws.
 
     Returns (rows, detail): rows (n, len(COLUMNS)) as :func:`tbt_samples`
     gives them, and detail (n R, len(DETAIL)) with R = K rows per placement
     (throw weighting) or 1 (the director of the placement weighting).
     """
-    per = smp.directions.shape[0] if smp.weighting == THROW_WEIGHTED else 1
+    per = smp.directions.shape[0] if director is None else 1
     out = np.zeros((int(n), len(COLUMNS)))
     detail = np.full((int(n) * per, len(DETAIL)), np.nan)
-    _run_block(pair, smp, bounce, trap, key, int(first), out, detail, per)
+    _run_block(pair, smp, director, bounce, trap, key, int(first), out, detail, per)
     return out, detail
 
 

@@ -44,7 +44,7 @@ from meshstaple._kernels.geometry import ray_sphere, segment_segment_closest_xyz
 from meshstaple._kernels.intervals import pair_interval, prism_threshold
 from meshstaple._kernels.overlap import chain_min_dist2, matrix9, pose_segment, segment_spheres
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _entry(lo, hi):
     """First s >= 0 of the interval [lo, hi], inf if it has none."""
     if hi < 0.0 or lo > hi:

@@ -44,8 +44,8 @@ import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import cross, dot
-from meshstaple._kernels.intervals import meet_interval, pair_interval
-from meshstaple._kernels.nets import meets
+from meshstaple._kernels.crossings import branch_interval, branch_meets
+from meshstaple._kernels.intervals import pair_interval
 from meshstaple._kernels.overlap import pose_point, pose_segment
 from meshstaple._kernels.rules import Family
 
@@ -127,6 +127,7 @@ def escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
     """Translation along b at which the reciprocal engagement is lost, s_e (0 if not engaged)."""
     one = pair.one
     two = pair.two
+    rule = pair.crossing
     rf = pair.radius_f
     rb = pair.radius_b
     count = 0
@@ -134,10 +135,10 @@ def escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
         p0x, p0y, p0z, p1x, p1y, p1z = pose_segment(r, tx, ty, tz, two.segs[j])
         for f in range(one.tris.shape[0]):
             c = one.tris[f]
-            lo, hi = meet_interval(p0x, p0y, p0z, p1x, p1y, p1z, bx, by, bz, c[0, 0], c[0, 1], c[0, 2],
-                                   c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2], rf)
-            hit = meets(p0x, p0y, p0z, p1x, p1y, p1z, c[0, 0], c[0, 1], c[0, 2], c[1, 0], c[1, 1], c[1, 2],
-                        c[2, 0], c[2, 1], c[2, 2], rf)[0]
+            lo, hi = branch_interval(rule, p0x, p0y, p0z, p1x, p1y, p1z, bx, by, bz, c[0, 0], c[0, 1], c[0, 2],
+                                     c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2], rf)
+            hit = branch_meets(rule, p0x, p0y, p0z, p1x, p1y, p1z, c[0, 0], c[0, 1], c[0, 2], c[1, 0], c[1, 1],
+                               c[1, 2], c[2, 0], c[2, 1], c[2, 2], rf)[0]
             count = _store(los, his, start, count, lo, hi, hit)
     s_e = _coverage_end(los, his, start, count, pair.eps)
     count = 0
@@ -149,10 +150,10 @@ def escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
         for i in range(one.segs.shape[0]):
             a = one.segs[i]
             # the net of 2 moves along b: the segment of 1 moves along -b against it
-            lo, hi = meet_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], -bx, -by, -bz,
-                                   ax, ay, az, bbx, bby, bbz, cx, cy, cz, rb)
-            hit = meets(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], ax, ay, az, bbx, bby, bbz,
-                        cx, cy, cz, rb)[0]
+            lo, hi = branch_interval(rule, a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], -bx, -by, -bz,
+                                     ax, ay, az, bbx, bby, bbz, cx, cy, cz, rb)
+            hit = branch_meets(rule, a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], ax, ay, az, bbx, bby,
+                               bbz, cx, cy, cz, rb)[0]
             count = _store(los, his, start, count, lo, hi, hit)
     return min(s_e, _coverage_end(los, his, start, count, pair.eps))
 

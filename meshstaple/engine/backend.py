@@ -25,6 +25,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from meshstaple._kernels import nets as _nets
+from meshstaple._kernels.crossings import CROSSINGS
 from meshstaple._kernels.rotations import rotation_errors
 from meshstaple.errors import InputError
 from meshstaple.particle.particle import Particle
@@ -304,9 +305,6 @@ def _extent(points: np.ndarray) -> float:
     return float(np.linalg.norm(points.reshape(-1, 3), axis=1).max()) if points.size else 0.0
 
 
-CROSSINGS = ("centreline", "surface")
-
-
 def branch_radius(p: Particle, crossing: str) -> float:
     """Radius of ``p``'s branches in the crossing test: 0 for centrelines, d/2 for solid wires.
 
@@ -316,8 +314,7 @@ def branch_radius(p: Particle, crossing: str) -> float:
         Unknown crossing rule, or ``surface`` for a particle without a round
         wire (the capsule form of the solid crossing needs one).
     """
-    if crossing not in CROSSINGS:
-        raise InputError("model.crossing", f"{crossing!r} is not one of {', '.join(CROSSINGS)}")
+    CROSSINGS.get(crossing)
     if crossing == "centreline":
         return 0.0
     if not p.is_round:
@@ -328,10 +325,11 @@ def branch_radius(p: Particle, crossing: str) -> float:
 def net_kernel_arrays(p1: Particle, p2: Particle, crossing: str = "centreline") -> tuple:
     """Arguments of the net-crossing kernels for the pair (p1, p2).
 
-    Returns (segs1, tris1, segs2, tris2, reach_f, reach_b, radius_f,
+    Returns (segs1, tris1, segs2, tris2, reach_f, reach_b, rule, radius_f,
     radius_b): body segments (m, 2, 3), non-degenerate body net triangles
-    (t, 3, 3), the two early-out radii and the radii of the branches of 2 and
-    of 1 (:func:`branch_radius`), as
+    (t, 3, 3), the two early-out radii, the crossing rule
+    (:data:`~meshstaple._kernels.crossings.CROSSINGS`) and the radii of the
+    branches of 2 and of 1 (:func:`branch_radius`), as
     :func:`~meshstaple._kernels.nets.net_crossing_pose` and
     :func:`~meshstaple._kernels.nets.net_crossing_flags` take them.
     """
@@ -342,7 +340,7 @@ def net_kernel_arrays(p1: Particle, p2: Particle, crossing: str = "centreline") 
     radius_f = branch_radius(p2, crossing)
     radius_b = branch_radius(p1, crossing)
     return (segs1, tris1, segs2, tris2, _extent(segs2) + _extent(tris1) + radius_f,
-            _extent(segs1) + _extent(tris2) + radius_b, radius_f, radius_b)
+            _extent(segs1) + _extent(tris2) + radius_b, CROSSINGS.get(crossing).params(), radius_f, radius_b)
 
 
 def net_crossings(p1: Particle, p2: Particle, rotations, translations, detail: bool = False,
@@ -372,13 +370,13 @@ def net_crossings(p1: Particle, p2: Particle, rotations, translations, detail: b
     NetCrossings
     """
     rot, tr = as_poses(rotations, translations)
-    segs1, tris1, segs2, tris2, reach_f, reach_b, rad_f, rad_b = net_kernel_arrays(p1, p2, crossing)
-    fwd, bwd = _nets.net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, rad_f, rad_b, rot, tr)
+    segs1, tris1, segs2, tris2, reach_f, reach_b, rule, rad_f, rad_b = net_kernel_arrays(p1, p2, crossing)
+    fwd, bwd = _nets.net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, rule, rad_f, rad_b, rot, tr)
     if not detail:
         return NetCrossings(fwd, bwd)
     idx1 = live_net_triangles(p1)[1]
     idx2 = live_net_triangles(p2)[1]
-    fp, fs, ft, fa, bp, bs, bt, ba = _nets.net_crossing_table(segs1, tris1, segs2, tris2, rad_f, rad_b, rot, tr)
+    fp, fs, ft, fa, bp, bs, bt, ba = _nets.net_crossing_table(segs1, tris1, segs2, tris2, rule, rad_f, rad_b, rot, tr)
     # Forward points: on posed segments of 2. Backward points: on segments of 1.
     a = segs2[fs, 0]
     b = segs2[fs, 1]

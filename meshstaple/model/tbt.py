@@ -37,11 +37,12 @@ import numpy as np
 
 from meshstaple._kernels import tbt as kt
 from meshstaple._kernels.bounces import BOUNCES
+from meshstaple._kernels.crossings import CROSSINGS
 from meshstaple._kernels.overlap import segment_spheres
 from meshstaple._kernels.sampling import AREA, EULER, POLAR, chunk_key
 from meshstaple._kernels.toi import pair_thresholds
 from meshstaple._kernels.traps import TRAPS
-from meshstaple.engine.backend import CROSSINGS, live_net_triangles, net_kernel_arrays
+from meshstaple.engine.backend import live_net_triangles, net_kernel_arrays
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.excluded_volume import orientation_bases
@@ -199,12 +200,11 @@ def capsule_pair(particle: Particle, crossing: str = "centreline") -> kt.Pair:
     if not particle.is_round:
         raise InputError("sampling.backend",
                          "the throw-bounce-tangle model needs the exact capsule engine (round cross-section)")
-    _choice("model.crossing", crossing, CROSSINGS)
     body = _body(particle)
-    _, _, _, _, reach_f, reach_b, radius_f, radius_b = net_kernel_arrays(particle, particle, crossing)
+    _, _, _, _, reach_f, reach_b, rule, radius_f, radius_b = net_kernel_arrays(particle, particle, crossing)
     rho = 2.0 * body.radius
     return kt.Pair(body, body, rho, 2.0 * body.bounding, pair_thresholds(body.segs, body.segs, rho), reach_f, reach_b,
-                   radius_f, radius_b, 1e-9 * body.bounding)
+                   rule, radius_f, radius_b, 1e-9 * body.bounding)
 
 
 def _pose(rotation, position):
@@ -393,7 +393,7 @@ class ThrowBounceTangle:
         self.orientation = _choice("model.orientation", orientation, ORIENTATIONS)
         self.placement_centre = _choice("model.placement_centre", placement_centre, CENTRES)
         self.weighting = _choice("model.weighting", weighting, kt.WEIGHTINGS)
-        self.crossing = _choice("model.crossing", crossing, CROSSINGS)
+        self.crossing = CROSSINGS.get(crossing).name
         self.placement = _choice("model.placement", placement, tuple(PLACEMENTS))
         self.throw_limit = _choice("model.throw_limit", throw_limit, THROW_LIMITS)
         self.pancake_rule = pancake_rule
@@ -416,7 +416,7 @@ class ThrowBounceTangle:
         return rule, rule.params()
 
     def kernel_arguments(self, particle: Particle, r_ex: float, outputs=("p_v", "p_e", "p_et", "p_t")):
-        """The kernel arguments (pair, sampling, bounce rule, trap rule) of a run.
+        """The kernel arguments (pair, sampling, director, bounce rule, trap rule) of a run.
 
         What :func:`meshstaple._kernels.tbt.tbt_samples` takes before the
         chunk key and size; ``outputs`` decides which stages run.
@@ -428,15 +428,12 @@ class ThrowBounceTangle:
         else:
             mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
         bounce_rule, bounce_params = self._bounce_rule()
-        draws = DIRECTOR_DRAWS if self.weighting == "placement" else 0
-        layout = kt.counter_layout(self.directions, bounce_rule.uniforms,
-                                   max(draws - (1 if self.directions == 1 else 0), 0))
         smp = kt.Sampling(
             float(r_ex), placement_centre(particle, self.placement_centre), mode, bases, PLACEMENTS[self.placement],
-            fibonacci_directions(self.directions), kt.WEIGHTINGS.index(self.weighting),
-            float(r_ex) if self.throw_limit == "r_ex" else math.inf, draws, stages["engage"], stages["bounce"],
-            layout)
-        return pair, smp, bounce_params, TRAPS.get(self.trap).params()
+            fibonacci_directions(self.directions), float(r_ex) if self.throw_limit == "r_ex" else math.inf,
+            stages["engage"], stages["bounce"], kt.counter_layout(self.directions, bounce_rule.uniforms))
+        director = kt.director_layout(self.directions, DIRECTOR_DRAWS) if self.weighting == "placement" else None
+        return pair, smp, director, bounce_params, TRAPS.get(self.trap).params()
 
     def run(
         self,
@@ -494,6 +491,6 @@ class ThrowBounceTangle:
         sectors), so what they show is what the model counts.
         """
         count = max(0, min(count, chunk - first))
-        rows, detail = kt.tbt_detail(*self.kernel_arguments(particle, r_ex, outputs), chunk_key(seed, index, STREAM), first,
-                                     count)
+        args = self.kernel_arguments(particle, r_ex, outputs)
+        rows, detail = kt.tbt_detail(*args, chunk_key(seed, index, STREAM), first, count)
         return Placements(rows, {name: detail[:, k] for k, name in enumerate(kt.DETAIL)})
