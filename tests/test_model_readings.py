@@ -340,3 +340,42 @@ def test_bad_reading_options_exit_2_naming_the_key(key, value, tmp_path):
     assert proc.returncode == 2
     assert f"model.{key}" in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+# -- every option through the pipeline, on extreme designs and scales ------------------------------
+
+READING = dict(weighting="placement", crossing="surface", trap="sector", bounce="normal_cone",
+               placement="polar", throw_limit="r_ex", placement_centre="crown", orientation="euler")
+
+
+def test_all_readings_through_the_pipeline_with_their_notes():
+    from meshstaple.config import Config, ModelSpec, SamplingSpec
+    from meshstaple.model.pipeline import run_particle
+
+    outputs = ("v_ex", "phi", "r_ex", "p_v", "p_e", "p_et", "p_t", "phi_t")
+    cfg = Config(model=ModelSpec(outputs=outputs, **READING), sampling=SamplingSpec(samples=8192, seed=2))
+    res = run_particle(staple(angle=60), cfg)
+    assert all(math.isfinite(e.value) and e.stderr > 0 for e in res.results.values())
+    assert any("orientation euler" in n for n in res.notes)
+    assert 0.0 <= res.extra["undirected_fraction"] < 0.01
+
+
+@pytest.mark.parametrize("kwargs", [dict(angle=0.5, leg=0.4), dict(leg=1e-3), dict(diameter=1e-4), dict(diameter=0.3),
+                                    dict(leg=3.0, angle=100)])
+def test_extreme_designs_under_every_reading(kwargs):
+    res = ThrowBounceTangle(**READING).run(staple(**kwargs), 0.4, seed=3, budget=budget(6000))
+    for key, e in res.probabilities.items():
+        if key == "p_et" and res.probabilities["p_e"].value == 0:
+            assert math.isnan(e.value)
+            continue
+        assert math.isfinite(e.value) and 0 <= e.value <= 1 and math.isfinite(e.stderr), key
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_readings_are_scale_invariant(scale):
+    p = staple(angle=60)
+    model = ThrowBounceTangle(**READING)
+    a = model.run(p, 0.37, seed=2, budget=budget(4096)).probabilities
+    b = model.run(p.scaled(scale), 0.37 * scale, seed=2, budget=budget(4096)).probabilities
+    for key in a:
+        assert b[key].value == pytest.approx(a[key].value, rel=1e-9, abs=1e-12), key

@@ -113,7 +113,7 @@ def _where(pair: dict | None) -> str:
     if pair is None:
         return ""
     throw = "director" if pair["throw"] < 0 else f"throw {pair['throw']}"
-    return f" (chunk {pair['chunk']}, placement {pair['placement']}, {throw})"
+    return f"\n(chunk {pair['chunk']}, placement {pair['placement']}, {throw})"
 
 
 def render_pairs(particle: Particle, config: Config, path: str | Path | None = None) -> Figure:
