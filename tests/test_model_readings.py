@@ -94,6 +94,18 @@ def test_placement_and_throw_weighting_differ_where_omega_v_varies():
     assert b["p_t"].value == pytest.approx(b["p_e"].value * b["p_et"].value, rel=1e-12)
 
 
+def test_placement_weighting_with_a_direction_set_estimates_the_same_eq6():
+    """K = 4 throws per placement and separate director draws: the same Eq. 6 as K = 1, within errors."""
+    p = staple(angle=60)
+    one = ThrowBounceTangle(weighting="placement").run(p, 0.37, seed=12, budget=budget(60000)).probabilities
+    many = ThrowBounceTangle(weighting="placement", directions=4).run(p, 0.37, seed=13,
+                                                                      budget=budget(30000)).probabilities
+    throw4 = ThrowBounceTangle(directions=4).run(p, 0.37, seed=13, budget=budget(30000)).probabilities
+    assert many["p_v"] == throw4["p_v"]
+    for key in ("p_v", "p_e", "p_et", "p_t"):
+        assert abs(one[key].value - many[key].value) < Z * math.hypot(one[key].stderr, many[key].stderr), key
+
+
 # -- crossing: the branch as a solid wire --------------------------------------------------------
 
 
