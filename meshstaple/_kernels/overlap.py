@@ -179,6 +179,26 @@ def capsule_distances(segs1, segs2, rotations, translations):
 
 
 @nb.njit(cache=True, parallel=True)
+def capsule_overlap_distances(segs1, segs2, rho, rotations, translations):
+    """(k,) bool overlap and (k,) centreline distance [length] for poses (k, 3, 3), (k, 3).
+
+    Overlap is the predicate of :func:`pairs_overlap` (and so of
+    :func:`chains_overlap`, the throw-bounce-tangle placement test): some
+    squared segment-pair distance below rho^2, from the same minimum.
+    """
+    k = rotations.shape[0]
+    overlap = np.empty(k, dtype=np.bool_)
+    dist = np.empty(k)
+    rho2 = rho * rho
+    for p in nb.prange(k):
+        t = translations[p]
+        d2 = chain_min_dist2(segs1, segs2, matrix9(rotations[p]), t[0], t[1], t[2], -1.0)[0]
+        overlap[p] = d2 < rho2
+        dist[p] = math.sqrt(d2)
+    return overlap, dist
+
+
+@nb.njit(cache=True, parallel=True)
 def capsule_overlaps(segs1, segs2, rho, reach, rotations, translations):
     """(k,) bool: overlap for poses given as matrices (k, 3, 3) and translations (k, 3)."""
     k = rotations.shape[0]

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshstaple._kernels.overlap import capsule_distances, capsule_overlaps
+from meshstaple._kernels.overlap import capsule_overlap_distances
 from meshstaple._kernels.toi import capsule_impacts
 from meshstaple.engine.backend import (
     ImpactResult,
@@ -79,17 +79,15 @@ class CapsuleBackend:
         -------
         OverlapResult
             ``distance`` is centreline distance - r1 - r2 (negative inside);
-            ``overlap`` is squared centreline distance < (r1 + r2)^2
-            (:func:`~meshstaple._kernels.overlap.chains_overlap`, the
-            placement test of the throw-bounce-tangle model).
+            ``overlap`` is squared centreline distance < (r1 + r2)^2, the
+            predicate of the throw-bounce-tangle placement test
+            (:func:`~meshstaple._kernels.overlap.chains_overlap`).
         """
         s1, r1 = capsule_chain(p1)
         s2, r2 = capsule_chain(p2)
         rot, tr = as_poses(rotations, translations)
-        dist = capsule_distances(s1, s2, rot, tr) - (r1 + r2)
-        # The flag is the throw-bounce-tangle placement test itself (squared distances, no square root).
-        overlap = capsule_overlaps(s1, s2, r1 + r2, p1.bounding_radius + p2.bounding_radius, rot, tr)
-        return OverlapResult(overlap, dist)
+        overlap, dist = capsule_overlap_distances(s1, s2, r1 + r2, rot, tr)
+        return OverlapResult(overlap, dist - (r1 + r2))
 
     def time_of_impact(self, p1: Particle, p2: Particle, rotations, translations, directions) -> ImpactResult:
         """Exact first contact of particle 2 translating along unit ``directions`` (k, 3).
