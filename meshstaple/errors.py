@@ -1,12 +1,40 @@
-"""Errors raised for bad user input.
+"""Errors raised for bad user input, and how values are shown in them.
 
 Every input error names the offending key, the value and the rule it breaks,
 so that the command line can print it as a single line and exit with code 2.
+Values are shown by :func:`shown`, which never builds more than a few dozen
+characters, whatever the value (a YAML alias bomb, a million-node list).
 """
 
 from __future__ import annotations
 
-__all__ = ["InputError"]
+import reprlib
+
+__all__ = ["InputError", "shown", "SHOWN_CHARS"]
+
+SHOWN_CHARS = 40
+_KEY_CHARS = 80
+_MESSAGE_CHARS = 400
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 2
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 4
+_REPR.maxstring = _REPR.maxother = SHOWN_CHARS
+_REPR.maxlong = SHOWN_CHARS
+
+
+def _cut(text: str, limit: int) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def shown(value: object, limit: int = SHOWN_CHARS) -> str:
+    """A one-line repr of ``value`` of at most ``limit`` characters.
+
+    Nested containers are cut after a few items and two levels
+    (:mod:`reprlib`), so the cost is bounded whatever the value's size.
+    """
+    return _cut(_REPR.repr(value), limit)
 
 
 class InputError(ValueError):
@@ -15,11 +43,14 @@ class InputError(ValueError):
     Parameters
     ----------
     key : str
-        Dotted config key (``particle.angle``) or the file that is wrong.
+        Dotted config key (``particle.angle``), command-line flag or the
+        file that is wrong; cut to 80 characters.
     message : str
-        The value and the rule it breaks.
+        The value and the rule it breaks; made one line and cut to 400
+        characters (values inside it should already be :func:`shown`).
     """
 
     def __init__(self, key: str, message: str):
-        self.key = key
-        super().__init__(f"{key}: {message}")
+        self.key = _cut(str(key), _KEY_CHARS)
+        self.message = _cut(str(message), _MESSAGE_CHARS)
+        super().__init__(f"{self.key}: {self.message}")
