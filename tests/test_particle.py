@@ -149,3 +149,35 @@ def test_leg_nets_stay_planar_under_twist():
     assert flat.net_area == pytest.approx(0.5)
     with pytest.raises(InputError, match="particle.catch_net"):
         staple(catch_net="both")
+
+
+@pytest.mark.parametrize("crown,leg", [(1.0, 0.5), (2.0, 1.5)])
+@pytest.mark.parametrize("twist", [10.0, 45.0, 90.0, 150.0, 179.0])
+def test_planar_net_known_area_and_planarity(crown, leg, twist):
+    # theta = 90: A, B = (-+l/2, 0, 0), tips B + w (0, c, -s) and A + w (0, c, s), c, s = cos, sin(beta/2);
+    # the quadrilateral's vector area is (w^2 sin(beta) / 2, 0, l w c), and its projection onto the plane
+    # normal to it has exactly that length as area
+    p = staple(crown=crown, leg=leg, twist=twist, catch_net="planar")
+    b = math.radians(twist)
+    area = math.hypot(leg**2 * math.sin(b) / 2, crown * leg * math.cos(b / 2))
+    assert p.net_area == pytest.approx(area, rel=1e-12)
+    (quad,) = p.nets
+    normal = np.array([leg**2 * math.sin(b) / 2, 0.0, crown * leg * math.cos(b / 2)]) / area
+    assert np.abs((quad - quad.mean(axis=0)) @ normal).max() <= 1e-15 * crown
+    # the projection moves each vertex along the normal only, by the same amount (+ - + -)
+    span = staple(crown=crown, leg=leg, twist=twist).nets[0]
+    moved = quad - span
+    assert np.allclose(np.cross(moved, normal), 0.0, atol=1e-15 * crown)
+    assert np.allclose(np.abs(moved @ normal), np.abs(moved @ normal)[0], rtol=1e-12)
+    assert len(p.net_triangles) == 4 and p.net_area < staple(crown=crown, leg=leg, twist=twist).net_area
+
+
+def test_planar_net_is_the_span_when_untwisted_or_already_planar():
+    for angle in (30.0, 90.0, 150.0):
+        assert np.array_equal(staple(angle=angle, catch_net="planar").nets[0], staple(angle=angle).nets[0])
+    # a half turn lays the quadrilateral in the plane of crown and legs: kept as it is
+    assert np.array_equal(staple(twist=180, catch_net="planar").nets[0], staple(twist=180).nets[0])
+    barbed = barbed_staple(twist=90, catch_net="planar")
+    assert barbed.net_area == pytest.approx(staple(twist=90, catch_net="planar").net_area
+                                            + sum(0.5 * np.linalg.norm(np.cross(n[1] - n[0], n[2] - n[0]))
+                                                  for n in barbed.nets[1:]), rel=1e-12)

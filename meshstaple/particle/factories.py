@@ -1,58 +1,61 @@
 """Factories for particle designs, with the paper's conventions.
 
-See docs/geometry.md for figures. Angles are in degrees.
+See docs/geometry.md for figures. Angles are in degrees. Every factory
+checks its arguments against the ``particle`` declaration
+(:func:`~meshstaple.particle.spec.declared`): the same rules, defaults and
+messages as a config, and its parameters are the keys its kind takes.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from meshstaple.errors import InputError
+from meshstaple.particle.frames import best_fit_normal
 from meshstaple.particle.particle import CrossSection, Particle
+from meshstaple.particle.spec import DEFAULTS as D
+from meshstaple.particle.spec import declared
+from meshstaple.schema import check_ratios
 
-__all__ = ["staple", "zshape", "barbed_staple", "star", "backbone", "sphere", "cross_section"]
+__all__ = ["staple", "zshape", "barbed_staple", "star", "backbone", "sphere", "cross_section", "crossing_leg",
+           "legs_cross", "on_best_fit_plane", "vector_area"]
+
+#: |sin(beta/2)| below which a staple counts as untwisted (its legs can cross).
+UNTWISTED = 1e-8
 
 
 def cross_section(diameter: float, kind: str | Sequence = "round") -> CrossSection:
-    """Build a cross-section from the config's ``cross_section`` value.
+    """The cross-section of a checked ``cross_section`` value.
 
     ``round`` (diameter d), ``square`` (side d) or ``("rectangle", (a, b))``.
     """
-    _positive("particle.diameter", diameter)
     if kind == "round":
         return CrossSection.round(diameter)
     if kind == "square":
         return CrossSection.square(diameter)
-    if isinstance(kind, (tuple, list)) and len(kind) == 2 and kind[0] == "rectangle":
-        a, b = kind[1]
-        _positive("particle.cross_section.rectangle[0]", a)
-        _positive("particle.cross_section.rectangle[1]", b)
-        return CrossSection.rectangle(a, b)
-    raise InputError("particle.cross_section", f"{kind!r} is not one of round, square, {{rectangle: [a, b]}}")
+    a, b = kind[1]
+    return CrossSection.rectangle(a, b)
 
 
-def _positive(key: str, value: float) -> None:
-    if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value > 0):
-        raise InputError(key, f"must be a positive finite length, got {value!r}")
+def crossing_leg(crown: float, angle: float, twist: float = 0.0) -> float:
+    r"""The leg length at which an untwisted staple's legs meet, :math:`l / (2\cos\theta)`.
+
+    ``inf`` where the legs cannot cross (theta >= 90 degrees, or a twist).
+    Legs longer than this cross each other (paper, Sec. 7).
+    """
+    c = math.cos(math.radians(angle))
+    if abs(math.sin(math.radians(twist) / 2.0)) > UNTWISTED or c <= 0:
+        return math.inf
+    return crown / (2.0 * c)
 
 
-def _nonnegative(key: str, value: float) -> None:
-    if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and value >= 0):
-        raise InputError(key, f"must be a non-negative finite length, got {value!r}")
-
-
-def _angle(key: str, value: float, lo: float = 0.0, hi: float = 180.0) -> float:
-    if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value) and lo <= value <= hi):
-        raise InputError(key, f"must be an angle in [{lo:g}, {hi:g}] degrees, got {value!r}")
-    return float(np.radians(value))
-
-
-def _twist(key: str, value: float) -> float:
-    if not (isinstance(value, (int, float, np.floating)) and np.isfinite(value)):
-        raise InputError(key, f"must be a finite angle in degrees, got {value!r}")
-    return float(np.radians(value))
+def legs_cross(crown: float, leg: float, angle: float, twist: float = 0.0) -> bool:
+    r"""Whether a staple's legs cross each other: untwisted and :math:`2 w \cos\theta > l`."""
+    untwisted = abs(math.sin(math.radians(twist) / 2.0)) <= UNTWISTED
+    return untwisted and 2.0 * leg * math.cos(math.radians(angle)) > crown * (1 + 1e-12)
 
 
 def _rot_x(v: np.ndarray, angle: float) -> np.ndarray:
@@ -62,8 +65,7 @@ def _rot_x(v: np.ndarray, angle: float) -> np.ndarray:
 
 def _staple_legs(crown: float, leg: float, angle: float, twist: float, opposite: bool):
     """Crown ends A, B and leg tips for a staple (opposite=False) or z-shape."""
-    th = _angle("particle.angle", angle)
-    be = _twist("particle.twist", twist)
+    th, be = np.radians(angle), np.radians(twist)
     a = np.array([-0.5 * crown, 0.0, 0.0])
     b = np.array([0.5 * crown, 0.0, 0.0])
     left = _rot_x(np.array([np.cos(th), np.sin(th), 0.0]), 0.5 * be)
@@ -73,21 +75,44 @@ def _staple_legs(crown: float, leg: float, angle: float, twist: float, opposite:
     return a, b, a + leg * left, b + leg * right
 
 
-def _chain(crown, leg, angle, twist, diameter, section, opposite):
-    """Validated cross-section and crown/leg points of a staple or z-shape."""
-    _positive("particle.crown", crown)
-    _positive("particle.leg", leg)
-    return cross_section(diameter, section), _staple_legs(crown, leg, angle, twist, opposite)
+def vector_area(polygon: np.ndarray) -> np.ndarray:
+    r"""The vector area of a closed polygon, :math:`\tfrac12 \sum_i v_i \times v_{i+1}`, (3,) float.
+
+    Its length is the largest area of the polygon's projection onto any
+    plane, reached on the plane normal to it (Newell's method).
+    """
+    return 0.5 * np.cross(polygon, np.roll(polygon, -1, axis=0)).sum(axis=0)
 
 
+def on_best_fit_plane(polygon: np.ndarray) -> np.ndarray:
+    """A polygon's vertices projected onto its best-fit plane, (k, 3) float.
+
+    The plane passes through the vertex mean, normal to the polygon's
+    :func:`vector_area` (Newell's plane: the polygon's projected area on it
+    is the largest, the length of the vector area); a polygon of zero vector
+    area uses the least-squares plane of its vertices. A polygon already
+    planar to 1e-12 of its size is returned unchanged.
+    """
+    centred = polygon - polygon.mean(axis=0)
+    size = np.linalg.norm(centred, axis=1).max()
+    s = vector_area(polygon)
+    n = s / np.linalg.norm(s) if np.linalg.norm(s) > 1e-12 * size * size else best_fit_normal(polygon)
+    off = centred @ n
+    if np.abs(off).max() <= 1e-12 * size:
+        return polygon
+    return polygon - np.outer(off, n)
+
+
+@declared(reference="crown")
 def staple(
-    crown: float = 1.0,
-    leg: float = 0.5,
-    angle: float = 90.0,
-    twist: float = 0.0,
-    diameter: float = 0.035,
-    section: str | Sequence = "round",
-    catch_net: str = "span",
+    crown: float = D.crown,
+    leg: float = D.leg,
+    angle: float = D.angle,
+    twist: float = D.twist,
+    diameter: float = D.diameter,
+    section: str | Sequence = D.cross_section,
+    catch_net: str = D.catch_net,
+    reference_length: float | None = D.reference_length,
 ) -> Particle:
     """A staple: a crown and two legs (paper, Fig. 3a).
 
@@ -108,12 +133,18 @@ def staple(
     diameter : float
         Backbone thickness d [length].
     section : {"round", "square"} or ("rectangle", (a, b))
-    catch_net : {"span", "legs"}
+    catch_net : {"span", "legs", "planar"}
         ``span`` (default): one net, the quadrilateral bounded by the crown,
         the legs and the segment joining the leg tips (non-planar when
-        twisted). ``legs``: one planar triangle per leg, bounded by the leg,
-        the crown and the chord from the leg tip to the far crown end (as
-        for z-shapes), which stays planar under twist.
+        twisted, fanned about its vertex mean). ``legs``: one planar
+        triangle per leg, bounded by the leg, the crown and the chord from
+        the leg tip to the far crown end (as for z-shapes), which stays
+        planar under twist. ``planar``: the ``span`` quadrilateral projected
+        onto its best-fit plane (:func:`on_best_fit_plane`), whose area is
+        the length of the quadrilateral's vector area; identical to ``span``
+        when untwisted.
+    reference_length : float, optional
+        l of Eqs. 3 and 9 [length]; default the crown.
 
     Returns
     -------
@@ -122,58 +153,64 @@ def staple(
     Raises
     ------
     InputError
-        Non-positive lengths, angles out of range, or legs that cross
-        (untwisted with 2 w cos(theta) > l).
+        Arguments outside the ``particle`` declaration, lengths more than
+        1e12 apart, or legs that cross (:func:`legs_cross`).
     """
-    cs, (a, b, ta, tb) = _chain(crown, leg, angle, twist, diameter, section, opposite=False)
-    if np.isclose(np.sin(np.radians(twist) / 2.0), 0.0) and 2.0 * leg * np.cos(np.radians(angle)) > crown * (1 + 1e-12):
+    if legs_cross(crown, leg, angle, twist):
         raise InputError(
             "particle.leg",
             f"legs cross each other: 2 w cos(theta) = {2 * leg * np.cos(np.radians(angle)):.6g} > l = {crown:.6g}",
         )
+    a, b, ta, tb = _staple_legs(crown, leg, angle, twist, opposite=False)
     nodes = np.array([ta, a, b, tb])
     edges = np.array([[0, 1], [1, 2], [2, 3]])
-    if catch_net == "span":
-        nets = (nodes[[1, 2, 3, 0]],)
-    elif catch_net == "legs":
+    if catch_net == "legs":
         nets = (np.array([a, ta, b]), np.array([b, tb, a]))
     else:
-        raise InputError("particle.catch_net", f"{catch_net!r} is not one of span, legs")
-    return Particle(nodes, edges, cs, nets=nets, reference_length=crown, kind="staple")
+        span = nodes[[1, 2, 3, 0]]
+        nets = (on_best_fit_plane(span) if catch_net == "planar" else span,)
+    ref = crown if reference_length is None else reference_length
+    return Particle(nodes, edges, cross_section(diameter, section), nets=nets, reference_length=ref, kind="staple")
 
 
+@declared(reference="crown")
 def zshape(
-    crown: float = 1.0,
-    leg: float = 0.5,
-    angle: float = 90.0,
-    twist: float = 0.0,
-    diameter: float = 0.035,
-    section: str | Sequence = "round",
+    crown: float = D.crown,
+    leg: float = D.leg,
+    angle: float = D.angle,
+    twist: float = D.twist,
+    diameter: float = D.diameter,
+    section: str | Sequence = D.cross_section,
+    reference_length: float | None = D.reference_length,
 ) -> Particle:
     """A z-shape: a crown with one leg on each side (Murphy et al., ref. 20).
 
     The right leg is that of :func:`staple`; the left leg is mirrored to the
     -y side. Each leg has its own net: the triangle of the leg, the crown and
-    the segment from the leg tip to the far crown end.
+    the segment from the leg tip to the far crown end. ``reference_length``
+    defaults to the crown.
     """
-    cs, (a, b, ta, tb) = _chain(crown, leg, angle, twist, diameter, section, opposite=True)
+    a, b, ta, tb = _staple_legs(crown, leg, angle, twist, opposite=True)
     nodes = np.array([ta, a, b, tb])
     edges = np.array([[0, 1], [1, 2], [2, 3]])
     nets = (np.array([a, b, tb]), np.array([b, a, ta]))
-    return Particle(nodes, edges, cs, nets=nets, reference_length=crown, kind="zshape")
+    ref = crown if reference_length is None else reference_length
+    return Particle(nodes, edges, cross_section(diameter, section), nets=nets, reference_length=ref, kind="zshape")
 
 
+@declared(reference="crown")
 def barbed_staple(
-    crown: float = 1.0,
-    leg: float = 0.5,
-    angle: float = 90.0,
-    twist: float = 0.0,
-    diameter: float = 0.035,
-    section: str | Sequence = "round",
-    barb_length: float = 0.15,
-    barb_angle: float = 30.0,
-    barb_position: float = 1.0,
-    catch_net: str = "span",
+    crown: float = D.crown,
+    leg: float = D.leg,
+    angle: float = D.angle,
+    twist: float = D.twist,
+    diameter: float = D.diameter,
+    section: str | Sequence = D.cross_section,
+    barb_length: float = D.barb_length,
+    barb_angle: float = D.barb_angle,
+    barb_position: float = D.barb_position,
+    catch_net: str = D.catch_net,
+    reference_length: float | None = D.reference_length,
 ) -> Particle:
     """A staple with a barb on each leg, like a harpoon.
 
@@ -187,9 +224,12 @@ def barbed_staple(
         plane of the leg and the crown.
     barb_position : float
         Where the barb starts, as a fraction of the leg from the crown, in (0, 1].
-
-    catch_net : {"span", "legs"}
+    catch_net : {"span", "legs", "planar"}
         The staple's own nets, see :func:`staple`.
+    reference_length : float, optional
+        Default the crown.
+
+    Other parameters are those of :func:`staple`.
 
     Returns
     -------
@@ -197,13 +237,8 @@ def barbed_staple(
         The staple's nets, plus one triangular net per barb, enclosed by the
         barb, the leg and the segment joining the barb tip to the leg.
     """
-    _positive("particle.barb_length", barb_length)
-    ba = _angle("particle.barb_angle", barb_angle)
-    if not (0.0 < ba < np.pi):
-        raise InputError("particle.barb_angle", f"must be in (0, 180) degrees, got {barb_angle!r}")
-    if not (isinstance(barb_position, (int, float)) and 0.0 < barb_position <= 1.0):
-        raise InputError("particle.barb_position", f"must be in (0, 1], got {barb_position!r}")
-    base = staple(crown, leg, angle, twist, diameter, section, catch_net)
+    ba = np.radians(barb_angle)
+    base = staple(crown, leg, angle, twist, diameter, section, catch_net, reference_length)
     ta, a, b, tb = base.nodes
     nodes = [ta, a, b, tb]
     edges = [[1, 2]]
@@ -231,7 +266,7 @@ def barbed_staple(
         edges.append([r, len(nodes) - 1])
         nets.append(np.array([root, barb_tip, back]))
     return Particle(np.array(nodes), np.array(edges), base.cross_section, nets=tuple(nets),
-                    reference_length=crown, kind="barbed_staple")
+                    reference_length=base.reference_length, kind="barbed_staple")
 
 
 def _spread_directions(k: int) -> np.ndarray:
@@ -254,20 +289,21 @@ def _spread_directions(k: int) -> np.ndarray:
     return np.stack([rr * np.cos(phi), rr * np.sin(phi), z], axis=1)
 
 
+@declared(reference="arm")
 def star(
-    arms: int = 3,
-    arm: float = 0.5,
-    diameter: float = 0.035,
-    section: str | Sequence = "round",
-    layout: str = "planar",
-    reference_length: float | None = None,
+    arms: int = D.arms,
+    arm: float = D.arm,
+    diameter: float = D.diameter,
+    section: str | Sequence = D.cross_section,
+    layout: str = D.layout,
+    reference_length: float | None = D.reference_length,
 ) -> Particle:
     """A star or branched particle: k straight arms from a common centre.
 
     Parameters
     ----------
     arms : int
-        Number of arms k >= 1.
+        Number of arms, 1 <= k <= 64.
     arm : float
         Arm length [length].
     layout : {"planar", "spatial"}
@@ -279,17 +315,11 @@ def star(
     reference_length : float, optional
         l of Eq. 3; default the tip-to-tip span 2 * arm.
     """
-    if not (isinstance(arms, (int, np.integer)) and not isinstance(arms, bool) and arms >= 1):
-        raise InputError("particle.arms", f"must be a whole number >= 1, got {arms!r}")
-    _positive("particle.arm", arm)
-    cs = cross_section(diameter, section)
     if layout == "planar":
         ang = 2 * np.pi * np.arange(arms) / arms
         dirs = np.stack([np.cos(ang), np.sin(ang), np.zeros(arms)], axis=1)
-    elif layout == "spatial":
-        dirs = _spread_directions(arms)
     else:
-        raise InputError("particle.layout", f"{layout!r} is not one of planar, spatial")
+        dirs = _spread_directions(arms)
     nodes = np.concatenate([np.zeros((1, 3)), arm * dirs])
     edges = np.array([[0, i + 1] for i in range(arms)])
     nets = []
@@ -308,40 +338,44 @@ def star(
             unique.setdefault(tuple(sorted(map(tuple, np.round(n, 12)))), n)
         nets = list(unique.values())
     ref = 2.0 * arm if reference_length is None else reference_length
-    _positive("particle.reference_length", ref)
-    return Particle(nodes, edges, cs, nets=tuple(nets), reference_length=ref, kind="star")
+    return Particle(nodes, edges, cross_section(diameter, section), nets=tuple(nets), reference_length=ref,
+                    kind="star")
 
 
+def _span(nodes: np.ndarray) -> float:
+    """The largest distance between two nodes [length]."""
+    return float(max(np.linalg.norm(nodes[i:i + 256, None] - nodes[None], axis=-1).max()
+                     for i in range(0, len(nodes), 256)))
+
+
+@declared()
 def backbone(
     nodes: Sequence,
-    edges: Sequence = (),
-    nets: Sequence = (),
-    diameter: float = 0.035,
-    section: str | Sequence = "round",
-    reference_length: float | None = None,
+    edges: Sequence = D.edges,
+    nets: Sequence = D.nets,
+    diameter: float = D.diameter,
+    section: str | Sequence = D.cross_section,
+    reference_length: float | None = D.reference_length,
 ) -> Particle:
     """An arbitrary backbone: nodes, edges and nets given as node indices.
 
     Parameters
     ----------
     nodes : (n, 3) float
+        At most 1000 nodes.
     edges : (m, 2) int
+        At most 1000 edges.
     nets : sequence of sequences of int
         Each net is a polygon over node indices (at least 3).
     reference_length : float, optional
         l of Eq. 3; default the largest node-to-node distance (or the
-        diameter for a single node).
+        diameter for a single node). The thickness and the reference length
+        must be within 1e12 of the span.
     """
-    try:
-        nodes = np.asarray(nodes, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InputError("particle.nodes", "must be a list of [x, y, z] coordinates") from None
-    if nodes.ndim != 2 or nodes.shape[1] != 3 or len(nodes) == 0:
-        raise InputError("particle.nodes", f"must be a non-empty list of [x, y, z] coordinates, got shape {nodes.shape}")
-    try:
-        edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    except (TypeError, ValueError):
-        raise InputError("particle.edges", "must be a list of [i, j] node index pairs") from None
+    if nodes is None:
+        raise InputError("particle.nodes", "required for kind backbone")
+    nodes = np.asarray(nodes, dtype=np.float64)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     n = len(nodes)
     for e in edges:
         if e.min() < 0 or e.max() >= n:
@@ -349,19 +383,24 @@ def backbone(
     polys = []
     for k, net in enumerate(nets):
         idx = np.asarray(net)
-        if idx.ndim != 1 or len(idx) < 3 or not np.issubdtype(idx.dtype, np.integer):
+        if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
             raise InputError(f"particle.nets[{k}]", "a net is a list of at least 3 node indices")
-        if idx.min() < 0 or idx.max() >= n:
-            raise InputError(f"particle.nets[{k}]", f"references node {int(idx.max() if idx.max() >= n else idx.min())}, but nodes are 0..{n - 1}")
+        if idx.max() >= n:
+            raise InputError(f"particle.nets[{k}]", f"references node {int(idx.max())}, but nodes are 0..{n - 1}")
         polys.append(nodes[idx])
     cs = cross_section(diameter, section)
+    span = _span(nodes)
+    lengths = {"particle.diameter": cs.a, "particle.cross_section": cs.b}
+    if span > 0:
+        lengths["particle.reference_length"] = reference_length
+        check_ratios("the largest node distance", span, lengths)
     if reference_length is None:
-        span = np.linalg.norm(nodes[:, None] - nodes[None], axis=-1).max()
-        reference_length = float(span) if span > 0 else cs.thickness
+        reference_length = span if span > 0 else cs.thickness
     return Particle(nodes, edges, cs, nets=tuple(polys), reference_length=reference_length, kind="backbone")
 
 
+@declared()
 def sphere(diameter: float = 1.0) -> Particle:
-    """A sphere: one node, no edges."""
-    cs = cross_section(diameter, "round")
-    return Particle(np.zeros((1, 3)), np.zeros((0, 2), dtype=np.int64), cs, reference_length=diameter, kind="sphere")
+    """A sphere: one node, no edges; unit diameter by default (a config's default is ``particle.diameter``'s)."""
+    return Particle(np.zeros((1, 3)), np.zeros((0, 2), dtype=np.int64), cross_section(diameter),
+                    reference_length=diameter, kind="sphere")

@@ -6,7 +6,7 @@ from collections import deque
 
 import numpy as np
 
-__all__ = ["transport_frames", "any_perpendicular"]
+__all__ = ["transport_frames", "any_perpendicular", "best_fit_normal"]
 
 
 def any_perpendicular(d: np.ndarray, prefer: np.ndarray | None = None) -> np.ndarray:
@@ -21,7 +21,13 @@ def any_perpendicular(d: np.ndarray, prefer: np.ndarray | None = None) -> np.nda
     raise AssertionError("unreachable: three axes cannot all be parallel to d")
 
 
-def _plane_normal(nodes: np.ndarray) -> np.ndarray:
+def best_fit_normal(nodes: np.ndarray) -> np.ndarray:
+    """Unit normal of the least-squares plane through points, (3,) float.
+
+    The right singular vector of the centred points with the smallest
+    singular value, signed so that its largest component is positive; +z
+    when the points do not span a plane (fewer than 3, or collinear).
+    """
     centred = nodes - nodes.mean(axis=0)
     if len(nodes) < 3 or np.linalg.matrix_rank(centred, tol=1e-12 * (np.abs(centred).max() + 1e-300)) < 2:
         return np.array([0.0, 0.0, 1.0])
@@ -50,7 +56,7 @@ def transport_frames(nodes: np.ndarray, edges: np.ndarray) -> np.ndarray:
     for e, (i, j) in enumerate(edges):
         incident.setdefault(int(i), []).append(e)
         incident.setdefault(int(j), []).append(e)
-    normal = _plane_normal(nodes)
+    normal = best_fit_normal(nodes)
     done = np.zeros(m, dtype=bool)
     for root in range(m):
         if done[root]:

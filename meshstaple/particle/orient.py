@@ -23,15 +23,17 @@ The rule implemented by :func:`pancake_bases`:
    two-sided and the one-sided rests) are equally likely: each sample
    picks one uniformly.
 
-The crown is the edge joining nodes 1 and 2 for staple-like factories and
-the longest edge otherwise; an imported surface lies with its smallest
-principal axis of inertia vertical.
+The crown is the edge the particle's kind names
+(:attr:`meshstaple.particle.kinds.Kind.crown_edge`): the edge joining nodes
+1 and 2 for staple-like factories and the longest edge otherwise; an
+imported surface lies with its smallest principal axis of inertia vertical.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from meshstaple.particle.kinds import KINDS, longest_edge
 from meshstaple.particle.particle import Particle
 
 __all__ = ["pancake_bases", "crown_edge"]
@@ -43,12 +45,9 @@ _SYMMETRIC_WEIGHT = 1e3
 
 
 def crown_edge(particle: Particle) -> int:
-    """Index of the crown edge (see module notes)."""
-    if particle.kind in ("staple", "zshape", "barbed_staple"):
-        for e, (i, j) in enumerate(particle.edges):
-            if {int(i), int(j)} == {1, 2}:
-                return e
-    return int(np.argmax(particle.segment_lengths))
+    """Index of the crown edge: the rule of the particle's kind (see module notes)."""
+    kind = KINDS.get(particle.kind)
+    return (kind.crown_edge if kind is not None else longest_edge)(particle)
 
 
 def _align(d: np.ndarray) -> np.ndarray:
