@@ -83,6 +83,7 @@ from meshstaple.engine.backend import (
 )
 from meshstaple.errors import InputError
 from meshstaple.particle.particle import Particle
+from meshstaple.schema import SEGMENTS
 
 __all__ = ["MeshBackend"]
 
@@ -165,8 +166,7 @@ class MeshBackend:
     name = "mesh"
 
     def __init__(self, segments: int = 32, tolerance: float = 1e-7, max_iterations: int = 10_000):
-        if not (isinstance(segments, (int, np.integer)) and not isinstance(segments, bool) and segments >= 3):
-            raise InputError("mesh.segments", f"must be a whole number >= 3, got {segments!r}")
+        segments = SEGMENTS("mesh.segments", segments)
         if not (np.isfinite(tolerance) and 0 < tolerance < 1e-2):
             raise InputError("engine.tolerance", f"must be in (0, 0.01), got {tolerance!r}")
         if not (isinstance(max_iterations, (int, np.integer)) and max_iterations >= 1):

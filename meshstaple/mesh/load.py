@@ -1,6 +1,9 @@
 """Particles from surface files (STL, OBJ, PLY and the other formats trimesh reads).
 
-File coordinates are taken as config length units, unscaled.
+File coordinates are taken as config length units, unscaled. A file is at
+most :data:`MAX_FILE_BYTES` and :data:`~meshstaple.mesh.build.MAX_TRIANGLES` triangles; its
+extents are lengths (1e-30 to 1e30, its thickness within 1e12 of its
+length).
 """
 
 from __future__ import annotations
@@ -12,13 +15,20 @@ import numpy as np
 import trimesh
 
 from meshstaple.errors import InputError
-from meshstaple.mesh.build import resting_frame
+from meshstaple.mesh.build import MAX_TRIANGLES, resting_frame
 from meshstaple.particle.particle import CrossSection, Particle
+from meshstaple.particle.spec import DEFAULTS as D
+from meshstaple.particle.spec import declared
+from meshstaple.schema import Length, check_ratios
 
-__all__ = ["load_mesh_particle"]
+__all__ = ["load_mesh_particle", "MAX_FILE_BYTES"]
+
+MAX_FILE_BYTES = 512 * 2**20
 
 
-def load_mesh_particle(path: str | Path, nets: Sequence = (), reference_length: float | None = None) -> Particle:
+@declared()
+def load_mesh_particle(path: str | Path, nets: Sequence = D.nets,
+                       reference_length: float | None = D.reference_length) -> Particle:
     """Read a closed surface as a particle without backbone.
 
     Parameters
@@ -42,11 +52,18 @@ def load_mesh_particle(path: str | Path, nets: Sequence = (), reference_length: 
     Raises
     ------
     InputError
-        Keyed ``particle.file``: the file cannot be read, holds no triangles,
-        or is not a closed, consistently wound, outward-facing surface.
+        Keyed ``particle.file``: the file cannot be read, is too large, holds
+        no triangles, is not a closed, consistently wound, outward-facing
+        surface, or its size is outside the length limits.
         Keyed ``particle.nets[k]``: a net is not a list of [x, y, z] points.
     """
     path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise InputError("particle.file", f"cannot read {path}: {exc.strerror}") from None
+    if size > MAX_FILE_BYTES:
+        raise InputError("particle.file", f"{path} has {size} bytes; at most {MAX_FILE_BYTES} are read")
     try:
         mesh = trimesh.load(path, force="mesh")
     except Exception as exc:  # trimesh's readers raise many types; all mean "unreadable"
@@ -54,6 +71,11 @@ def load_mesh_particle(path: str | Path, nets: Sequence = (), reference_length: 
         raise InputError("particle.file", f"cannot read {path}: {message}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise InputError("particle.file", f"{path} holds no triangles; it must be a closed surface")
+    if len(mesh.faces) > MAX_TRIANGLES:
+        raise InputError("particle.file", f"{path} has {len(mesh.faces)} triangles; at most {MAX_TRIANGLES} are allowed")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise InputError("particle.file", f"{path} has non-finite vertex coordinates")
+    Length()("particle.file", float(np.ptp(mesh.vertices, axis=0).max()))
     if not mesh.is_watertight:
         raise InputError("particle.file", f"{path} is not watertight; every edge must join exactly two triangles")
     if not mesh.is_winding_consistent:
@@ -70,6 +92,8 @@ def load_mesh_particle(path: str | Path, nets: Sequence = (), reference_length: 
             raise InputError(f"particle.nets[{k}]", "must be a list of [x, y, z] points")
         polys.append(poly)
     extents = resting_frame(mesh)[1]
+    check_ratios("the surface's length", float(extents[0]),
+                 {"particle.file": float(extents[2]), "particle.reference_length": reference_length})
     ref = float(extents[0]) if reference_length is None else reference_length
     return Particle(
         nodes=np.zeros((0, 3)),

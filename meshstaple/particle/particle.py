@@ -273,8 +273,9 @@ class Particle:
 
         Round backbones: the union of capsules, analytic where the joints are
         the only overlaps, otherwise by converged quadrature (see
-        :mod:`meshstaple.particle.volume`). Rectangular sections and imported
-        surfaces: the volume of the exact polyhedral mesh.
+        :mod:`meshstaple.particle.volume`). Rectangular sections: the volume
+        of the exact polyhedral solid (:mod:`meshstaple.particle.solid`).
+        Imported surfaces: the surface's volume.
         """
         if self.surface is not None:
             return float(self.surface.volume)
@@ -282,9 +283,10 @@ class Particle:
             from meshstaple.particle.volume import round_volume
 
             return round_volume(self.body_segments, 0.5 * self.cross_section.a)
-        from meshstaple.mesh.build import build_mesh
+        from meshstaple.particle.solid import rectangle_solid, unit_of
 
-        return float(build_mesh(self).volume)
+        unit = unit_of(self)
+        return float(rectangle_solid(self.scaled(1.0 / unit)).volume()) * unit**3
 
     # -- poses ---------------------------------------------------------------
 
