@@ -13,12 +13,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from meshstaple.config import Config, build_particle
 from meshstaple.errors import InputError
 from meshstaple.model.excluded_volume import ExcludedVolume
 from meshstaple.model.montecarlo import Budget
+from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.particle import Particle
+
+if TYPE_CHECKING:
+    from meshstaple.config import Config
 
 __all__ = ["Curve", "ConvergenceReport", "convergence_report", "exact_v_ex"]
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from meshstaple import __version__
-from meshstaple.config import Config, build_particle
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.excluded_volume import (
@@ -28,7 +28,11 @@ from meshstaple.model.excluded_volume import (
 )
 from meshstaple.model.montecarlo import Budget
 from meshstaple.model.outputs import needed_stages
+from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.particle import Particle
+
+if TYPE_CHECKING:
+    from meshstaple.config import Config
 
 __all__ = ["RunResult", "run_config", "run_particle"]
 

@@ -5,12 +5,13 @@ key with its values (``{linspace: [start, stop, count]}`` or a list). The
 designs are the Cartesian product of the axes, in row-major order (the last
 axis varies fastest); ``Design.index`` is the position in that product.
 
-Filters (``sweep.skip``) drop designs before anything runs:
+Filters (``sweep.skip``, :data:`meshstaple.config.sweep.FILTERS`) drop
+designs before anything runs:
 
 ``crossing_legs``
-    Untwisted staples (and barbed staples) whose legs cross,
-    :math:`2 w \cos\theta > l` (paper, Sec. 7). The particle factory would
-    reject them anyway; the filter says so by name and count.
+    Designs whose kind says their legs cross (untwisted staples and barbed
+    staples with :math:`2 w \cos\theta > l`, paper, Sec. 7). The particle
+    factory would reject them anyway; the filter says so by name and count.
 
 Designs that pass the filters but that the particle factory rejects (an
 impossible geometry) are counted and reported, not run.
@@ -37,18 +38,15 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
 from meshstaple.config import Config, build_particle, parse_config
+from meshstaple.config.sweep import FILTERS, crossing_legs
 from meshstaple.errors import InputError
 
 __all__ = ["Design", "Grid", "expand", "design_seed", "crossing_legs", "design_config"]
-
-CROSSING_KINDS = ("staple", "barbed_staple")
 
 
 @dataclass(frozen=True)
@@ -138,18 +136,6 @@ def design_seed(base_seed: int, config: Config) -> int:
     return _seed_from_identity(base_seed, _identity(config))
 
 
-def crossing_legs(config: Config) -> bool:
-    r"""Whether a design's legs cross: untwisted and :math:`2 w \cos\theta > l`."""
-    p = config.particle
-    if p.kind not in CROSSING_KINDS:
-        return False
-    untwisted = math.isclose(math.sin(math.radians(p.twist) / 2.0), 0.0, abs_tol=1e-9)
-    return untwisted and 2.0 * p.leg * math.cos(math.radians(p.angle)) > p.crown * (1 + 1e-12)
-
-
-FILTERS = {"crossing_legs": crossing_legs}
-
-
 def _with(raw: dict, values: dict) -> dict:
     out = {section: dict(body) for section, body in raw.items()}
     for key, value in values.items():
@@ -161,16 +147,6 @@ def _with(raw: dict, values: dict) -> dict:
 def design_config(base: Config, values: dict) -> Config:
     """``base`` with the dotted ``values`` set, validated again."""
     return parse_config(_with(base.to_raw(), values), name=base.name, base_dir=base.base_dir)
-
-
-def _check_axes(base: Config, base_raw: dict, axes) -> None:
-    """Every grid value must be valid on its own, else the spec is wrong."""
-    for key, values in axes:
-        for value in values:
-            try:
-                parse_config(_with(base_raw, {key: value}), name=base.name, base_dir=base.base_dir)
-            except InputError as exc:
-                raise InputError(f"sweep.grid.{key}", f"value {value!r} is invalid: {exc}") from None
 
 
 def expand(config: Config, check_particles: bool = True) -> Grid:
@@ -191,14 +167,13 @@ def expand(config: Config, check_particles: bool = True) -> Grid:
     Raises
     ------
     InputError
-        No sweep section, or a grid value that is invalid for its key
-        (named as ``sweep.grid.<key>``).
+        No sweep section. (Grid values were checked against their keys when
+        the config was read, :mod:`meshstaple.config.sweep`.)
     """
     if config.sweep is None:
         raise InputError("sweep", "the config has no sweep section (sweep: {grid: {particle.angle: [...]}})")
     axes = tuple(config.sweep.grid)
     base_raw, base_identity = config.to_raw(), _identity(config)
-    _check_axes(config, base_raw, axes)
     filters = [(name, FILTERS[name]) for name in config.sweep.skip]
     skipped = {name: 0 for name, _ in filters}
     rejected, designs, seen = [], [], set()

@@ -1,0 +1,57 @@
+"""The config key reference of docs/config.md, generated from the declaration.
+
+``python -m meshstaple.config.reference`` prints it; a test checks that
+docs/config.md holds it, so the docs cannot drift from the declaration.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import MISSING, fields
+
+from meshstaple.config.parse import Config
+from meshstaple.particle.kinds import KINDS
+
+__all__ = ["reference"]
+
+
+def _default(f) -> str:
+    value = f.default if f.default is not MISSING else f.default_factory()
+    if value is None:
+        return "unset"
+    if isinstance(value, tuple) and value and all(isinstance(v, str) for v in value):
+        return "all"
+    return f"`{json.dumps(value, default=list)}`"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def reference() -> str:
+    """Markdown tables: every key of every design section, the keys of each kind, the stream keys."""
+    lines = []
+    for name in Config.design_sections():
+        declaration = next(f for f in fields(Config) if f.name == name).default_factory
+        lines += [f"### `{name}`", "", "| key | default | values | meaning |", "|---|---|---|---|"]
+        for f in fields(declaration):
+            values, doc = f.metadata["rule"].describe(), f.metadata["doc"]
+            if (name, f.name) == ("particle", "kind"):
+                values = ", ".join(f"`{k}`" for k in KINDS)
+            lines.append(f"| `{name}.{f.name}` | {_cell(_default(f))} | {_cell(values)} | {_cell(doc)} |")
+        lines.append("")
+    lines += ["### Keys of each kind", "", "| kind | keys it takes | required |", "|---|---|---|"]
+    for kind in KINDS.values():
+        keys = ", ".join(f"`{k}`" for k in kind.keys)
+        required = ", ".join(f"`{k}`" for k in kind.required) or "-"
+        lines.append(f"| `{kind.name}` | {keys} | {required} |")
+    lines.append("")
+    stream = [f"`{name}.{f.name}`" for name in Config.design_sections()
+              for f in fields(next(g for g in fields(Config) if g.name == name).default_factory)
+              if f.metadata.get("stream")]
+    lines += [f"Keys that change the random stream: {', '.join(stream)}.", ""]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(reference())

@@ -1,0 +1,71 @@
+"""The ``model`` and ``sampling`` sections: one declared field per key.
+
+Each key is one line: its default, its rule and what it means (see
+:func:`meshstaple.schema.key`); docs/config.md is generated from these
+lines. Adding a model option is adding one line to :class:`ModelSpec`.
+
+Keys marked ``stream=True`` change the random numbers a run draws without
+changing the model (see docs/config.md, "Random streams").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from meshstaple.model.outputs import OUTPUTS
+from meshstaple.schema import MAX_SEED, SEGMENTS, Angle, Choice, Choices, Count, Length, Maybe, Real, Section, key
+
+__all__ = ["ModelSpec", "SamplingSpec", "MAX_SAMPLES", "MAX_CHUNK", "MAX_DIRECTIONS"]
+
+MAX_SAMPLES = 2**53
+MAX_CHUNK = 2**20
+MAX_DIRECTIONS = 1024
+
+
+@dataclass(frozen=True)
+class ModelSpec(Section):
+    """Model options. See docs/model.md for the choices behind each."""
+
+    SECTION = "model"
+
+    orientation: str = key("isotropic", Choice(("isotropic", "pancake")),
+                           "orientations of both particles: uniform, or resting flat (Sec. 6)")
+    pancake_rule: str = key("symmetric", Choice(("symmetric", "minimum")),
+                            "which rests pancaking allows (meshstaple.particle.orient)")
+    packing_constant: float = key(11.5, Length(unit="1"), "C of Eqs. 2-3")
+    outputs: tuple[str, ...] = key(OUTPUTS, Choices(OUTPUTS), "what to estimate; only what these need runs")
+    sampling_radius: float | None = key(None, Maybe(Length()),
+                                        "placement ball of the plain V_ex estimator; default the sum of "
+                                        "bounding radii")
+    placement_centre: str = key("centroid", Choice(("centroid", "box")),
+                                "the point of each particle the R_ex sphere joins (Eq. 4)")
+    bounce: str = key("hemisphere", Choice(("hemisphere", "reflection_cone")), "Omega_b, the bounce sector (Eq. 7)")
+    bounce_cone: float = key(45.0, Angle(), "half-angle of the reflection cone")
+    trap: str = key("blocked", Choice(("blocked", "corner")), "Omega_t, the trap rule (Eq. 7)")
+
+
+@dataclass(frozen=True)
+class SamplingSpec(Section):
+    """How many samples, from which seed, on which engine."""
+
+    SECTION = "sampling"
+
+    samples: int = key(200000, Count(1, MAX_SAMPLES, "so that hit counts stay exact in double precision"),
+                       "samples per stage, the cap when a target is set")
+    seed: int = key(1, Count(0, MAX_SEED, "seeds are stored as 64-bit integers"), "the run's only source of "
+                    "randomness", stream=True)
+    backend: str = key("auto", Choice(("auto", "capsule", "mesh")),
+                       "geometry engine; auto is capsule for round sections, mesh otherwise")
+    estimator: str = key("auto", Choice(("auto", "union", "plain")),
+                         "V_ex estimator; auto is union on the capsule engine, plain otherwise")
+    target_rse: float | None = key(None, Maybe(Real(1e-9, 1.0)),
+                                   "stop once every estimate has this relative standard error")
+    time_budget: float | None = key(None, Maybe(Real(0.0, 1e9, open_lo=True, unit="s")),
+                                    "stop after this many seconds")
+    directions: int = key(1, Count(1, MAX_DIRECTIONS, "throw directions per placement"),
+                          "K throw directions per placement (1: one uniform direction)")
+    segments: int = key(32, SEGMENTS, "circular segments of the meshes of the mesh engine")
+    chunk: int = key(65536, Count(1, MAX_CHUNK, "samples held in memory at once"), "V_ex samples per chunk",
+                     stream=True)
+    tbt_chunk: int = key(4096, Count(1, MAX_CHUNK, "samples held in memory at once"),
+                         "throw-bounce-tangle placements per chunk", stream=True)
