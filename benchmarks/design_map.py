@@ -9,7 +9,7 @@ prints
   the 30-minute target;
 * the precision of phi_t: the share of designs with rse <= 5 % (among those
   with phi_t > 0), and the precision of the fitted surface at the optimum;
-* the optimum of phi_t with its uncertainty (:mod:`meshstaple.sweep.optimum`).
+* the optimum of phi_t with its uncertainty (:mod:`meshstaple.analysis.optimum`).
 
 Without ``--fresh`` a store holding part of the map is completed (resumed)
 and only the designs run now are timed. ``--set`` overrides config keys,
@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from meshstaple.config import load_config
-from meshstaple.sweep.optimum import map_optimum
+from meshstaple.analysis.optimum import map_optimum
 from meshstaple.sweep.run import default_store, run_sweep
 from meshstaple.sweep.store import Store, unique_designs
 

@@ -15,7 +15,7 @@ varying                                figures
                                        theta; an isotropic twist store
                                        given too is drawn for reference)
 ``particle.angle`` and ``particle.leg``  fig13 (heat map of phi_t with its
-                                       optimum, :mod:`meshstaple.sweep.optimum`)
+                                       optimum, :mod:`meshstaple.analysis.optimum`)
 anything else                          every output against the parameter
 =====================================  =================================
 
@@ -37,6 +37,7 @@ from matplotlib.figure import Figure
 
 from meshstaple.errors import InputError
 from meshstaple.model.outputs import REGISTRY
+from meshstaple.particle.kinds import KINDS
 from meshstaple.sweep.store import Store, unique_designs, varying
 
 __all__ = ["plot_stores", "classify", "StoreData", "heat_map", "line_figure"]
@@ -239,7 +240,7 @@ def pancake_figure(data: StoreData, path: Path, reference: StoreData | None = No
 
 def heat_map(data: StoreData, path: Path, output: str | None = None):
     """theta - w/l map of an output with the located optimum (Fig. 13)."""
-    from meshstaple.sweep.optimum import map_axes, map_optimum
+    from meshstaple.analysis.optimum import map_axes, map_optimum
 
     output = output or next((o for o in ("phi_t", "p_t", "p_e", "p_v", "phi", "v_ex") if o in data.outputs), None)
     if output is None:
@@ -259,10 +260,12 @@ def heat_map(data: StoreData, path: Path, output: str | None = None):
     ax = fig.add_subplot()
     mesh = ax.pcolormesh(edges(xs), edges(ys), np.ma.masked_invalid(grid), cmap="viridis", shading="flat")
     fig.colorbar(mesh, ax=ax, label=LABELS.get(output, output))
-    t = np.linspace(xs.min(), min(xs.max(), 89.9), 200)
-    boundary = 1.0 / (2.0 * np.cos(np.radians(t)))
-    inside = boundary <= ys.max()
-    ax.plot(t[inside], boundary[inside], color="k", lw=1, ls=":", label=r"legs cross: $2(w/l)\cos\theta = 1$")
+    crossing = KINDS[data.rows[0]["particle.kind"]].crossing_leg
+    if crossing is not None:
+        t = np.linspace(xs.min(), xs.max(), 200)
+        boundary = np.array([crossing(1.0, a, data.rows[0].get("particle.twist") or 0.0) for a in t])
+        inside = boundary <= ys.max()
+        ax.plot(t[inside], boundary[inside], color="k", lw=1, ls=":", label=r"legs cross: $2(w/l)\cos\theta = 1$")
     text = ""
     try:
         opt = map_optimum(data.rows, output)

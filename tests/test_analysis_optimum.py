@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from meshstaple.errors import InputError
-from meshstaple.sweep.optimum import map_optimum, surface_optimum
+from meshstaple.analysis.optimum import map_optimum, surface_optimum
 
 THETA, WL = np.meshgrid(np.linspace(20, 120, 51), np.linspace(0.03, 1.5, 50))
 KEEP = ~(2 * WL * np.cos(np.radians(THETA)) > 1)

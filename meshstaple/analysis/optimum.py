@@ -57,7 +57,7 @@ MAX_STEPS = 25
 ALPHA = 5.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Optimum:
     """The maximum of a surface, with standard errors.
 
@@ -80,6 +80,8 @@ class Optimum:
     bandwidth : float
         Window radius in unit-square coordinates.
     output, x_name, y_name : str
+    x_sys, y_sys, value_sys : float
+        Fit systematics: the larger shift under bandwidths x2/3 and x3/2.
     """
 
     x: float
@@ -275,9 +277,11 @@ def surface_optimum(x, y, value, stderr, *, bandwidth: float = 0.15, bootstrap: 
     x_sys, y_sys, v_sys = np.max(shifts, axis=0)
     best = int(np.argmax(v))
     cx, cy = np.array([x0, y0]) + c * scale
-    return Optimum(float(cx), float(x_err), float(cy), float(y_err), f, float(v_err), interior, cells, chi2_dof,
-                   len(reps), (float(x[best]), float(y[best]), float(v[best]), float(s[best])), bandwidth,
-                   output, x_name, y_name, float(x_sys), float(y_sys), float(v_sys))
+    return Optimum(x=float(cx), x_err=float(x_err), y=float(cy), y_err=float(y_err), value=f,
+                   value_err=float(v_err), interior=interior, cells=cells, chi2_dof=chi2_dof, bootstrap=len(reps),
+                   argmax=(float(x[best]), float(y[best]), float(v[best]), float(s[best])), bandwidth=bandwidth,
+                   output=output, x_name=x_name, y_name=y_name, x_sys=float(x_sys), y_sys=float(y_sys),
+                   value_sys=float(v_sys))
 
 
 def map_axes(rows: list[dict]) -> tuple[np.ndarray, np.ndarray]:
