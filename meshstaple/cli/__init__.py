@@ -1,0 +1,110 @@
+"""Command line: flags -> config -> model, behind one guarded entry.
+
+Every command is a module of this package with a ``register(subparsers)``
+that adds its parser and sets ``func``; :data:`COMMANDS` lists them in the
+order ``--help`` shows them. Adding a command is one module and one entry.
+
+:func:`main` is the only entry. Whatever goes wrong reaches the user as one
+line on stderr:
+
+* bad input (:class:`~meshstaple.errors.InputError`, a bad flag, a file the
+  system cannot read or write): ``meshstaple: error: ...``, exit code 2;
+* a bug: ``meshstaple: internal error: ...`` with how to report it, exit
+  code 1 (``--debug`` also prints the traceback);
+* Ctrl-C: exit code 130, finished results kept.
+
+Warnings raised while a command runs are printed after it, one line each,
+and dropped when it fails (the error line is then the only line).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import traceback
+import warnings
+
+from meshstaple import __version__
+from meshstaple.errors import InputError
+
+__all__ = ["main", "build_parser", "COMMANDS"]
+
+COMMANDS = ("run", "export", "show", "convergence", "sweep", "results", "plot")
+
+_REPORT = (f"this is a bug in meshstaple {__version__}; please report it with this line, the command and its "
+           "config (rerun with --debug for the traceback)")
+_LINE = 400
+
+
+class UsageError(Exception):
+    """A command line argparse refuses."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: the message and where to find the usage."""
+
+    def error(self, message: str):
+        raise UsageError(f"{message}; see '{self.prog} --help'")
+
+
+def _line(text: str) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= _LINE else text[: _LINE - 3] + "..."
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every command in :data:`COMMANDS`."""
+    parser = _Parser(prog="meshstaple", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"meshstaple {__version__}")
+    parser.add_argument("--debug", action="store_true", help="print the traceback of an internal error")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"meshstaple.cli.{name}").register(sub)
+    for command in sub.choices.values():
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    return parser
+
+
+def _print_warnings(caught) -> None:
+    seen = set()
+    for w in caught:
+        text = _line(f"meshstaple: warning: {w.category.__name__}: {w.message}")
+        if text not in seen:
+            seen.add(text)
+            print(text, file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns the exit code (0 done, 1 internal error or failed designs, 2 bad input)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except UsageError as exc:
+        print(_line(f"meshstaple: error: {exc}"), file=sys.stderr)
+        return 2
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        try:
+            code = args.func(args)
+        except InputError as exc:
+            print(_line(f"meshstaple: error: {exc}"), file=sys.stderr)
+            return 2
+        except OSError as exc:  # a path the user gave that the system cannot read or write
+            where = f"{exc.filename}: " if exc.filename else ""
+            print(_line(f"meshstaple: error: {where}{exc.strerror or exc}"), file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print("meshstaple: interrupted; finished results are kept", file=sys.stderr)
+            return 130
+        except Exception as exc:  # noqa: BLE001 - the guard: every other failure is a bug, reported in one line
+            if args.debug:
+                traceback.print_exc()
+            what = _line(f"{type(exc).__name__}: {exc}")[:160]
+            print(f"meshstaple: internal error: {what}; {_REPORT}", file=sys.stderr)
+            return 1
+    _print_warnings(caught)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,55 @@
+"""What several commands share: the config argument, progress bars, the optimum line."""
+
+from __future__ import annotations
+
+import math
+
+from meshstaple.errors import InputError
+
+__all__ = ["with_config", "progress_bar", "print_optimum"]
+
+
+def with_config(parser):
+    """Add the config file and its ``--set`` overrides to a command's parser."""
+    parser.add_argument("config", help="YAML config file")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config key, e.g. particle.angle=60 (repeatable)")
+    return parser
+
+
+def progress_bar(description: str):
+    """A tqdm-backed progress callback (silent when stderr is not a terminal)."""
+    from tqdm import tqdm
+
+    bars = {}
+
+    def update(stage: str, samples: int, rse: float):
+        bar = bars.get(stage)
+        if bar is None:
+            bar = bars[stage] = tqdm(desc=f"{description} {stage}", unit=" samples", disable=None, leave=False)
+        bar.update(samples - bar.n)
+        if math.isfinite(rse):
+            bar.set_postfix(rse=f"{rse:.2e}")
+
+    def close():
+        for bar in bars.values():
+            bar.close()
+
+    update.close = close
+    return update
+
+
+def print_optimum(path, output: str = "phi_t", quiet: bool = False) -> None:
+    """Print the optimum of a theta - w/l map store (nothing, if ``quiet``, when the store is not a map)."""
+    from meshstaple.analysis.optimum import map_optimum
+    from meshstaple.sweep.store import Store
+
+    with Store(path, create=False) as st:
+        rows = st.rows()
+    try:
+        opt = map_optimum(rows, output)
+    except InputError:
+        if quiet:
+            return
+        raise
+    print(opt.describe())

@@ -1,0 +1,41 @@
+"""``meshstaple convergence CONFIG [-o FIGURE] [--json FILE]``: error against run time, per estimator and engine."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from meshstaple.cli.common import with_config
+from meshstaple.schema import SEGMENTS
+
+__all__ = ["register"]
+
+
+def convergence(args) -> int:
+    from meshstaple.config import load_config
+    from meshstaple.model.convergence import convergence_report
+
+    cfg = load_config(args.config, args.set)
+    segments = [SEGMENTS("--segments", s) for s in args.segments]
+    report = convergence_report(cfg, estimators=args.estimators, backends=args.backends, segments=segments,
+                                budget=args.budget)
+    print(report.table())
+    if args.output:
+        from meshstaple.plots.convergence import plot_convergence
+
+        plot_convergence(report, args.output)
+    if args.json:
+        Path(args.json).write_text(json.dumps(report.to_dict(), indent=2))
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``convergence`` to the CLI's subparsers."""
+    p = with_config(sub.add_parser("convergence", help="error against run time report"))
+    p.add_argument("-o", "--output", help="figure file, e.g. report.png")
+    p.add_argument("--json", help="write the report as JSON to this file")
+    p.add_argument("--estimators", nargs="+", default=["union", "plain"], choices=["union", "plain"])
+    p.add_argument("--backends", nargs="+", default=["capsule"], choices=["capsule", "mesh"])
+    p.add_argument("--segments", nargs="+", type=int, default=[16, 32, 64], help="mesh resolutions for the mesh backend")
+    p.add_argument("--budget", type=float, default=20.0, help="seconds per estimator/backend curve")
+    p.set_defaults(func=convergence)

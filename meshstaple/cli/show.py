@@ -1,0 +1,32 @@
+"""``meshstaple show CONFIG -o IMAGE [--pairs]``: a design, or sampled pairs, as a picture."""
+
+from __future__ import annotations
+
+from meshstaple.cli.common import with_config
+
+__all__ = ["register"]
+
+
+def show(args) -> int:
+    from meshstaple.config import build_particle, load_config
+
+    cfg = load_config(args.config, args.set)
+    particle = build_particle(cfg.particle, cfg.base_dir)
+    if args.pairs:
+        from meshstaple.plots.pairs import render_pairs
+
+        render_pairs(particle, cfg, args.output)
+    else:
+        from meshstaple.plots.design import render_design
+
+        render_design(particle, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``show`` to the CLI's subparsers."""
+    p = with_config(sub.add_parser("show", help="render a design (or sampled pairs) to an image"))
+    p.add_argument("-o", "--output", required=True, help="image file, e.g. design.png")
+    p.add_argument("--pairs", action="store_true", help="render a sampled engaged and entangled pair")
+    p.set_defaults(func=show)
