@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import reprlib
 
-__all__ = ["InputError", "shown", "SHOWN_CHARS"]
+__all__ = ["InputError", "shown", "one_line", "SHOWN_CHARS"]
 
 SHOWN_CHARS = 40
 _KEY_CHARS = 80
@@ -23,8 +23,9 @@ _REPR.maxstring = _REPR.maxother = SHOWN_CHARS
 _REPR.maxlong = SHOWN_CHARS
 
 
-def _cut(text: str, limit: int) -> str:
-    text = " ".join(text.split())
+def one_line(text: str, limit: int) -> str:
+    """``text`` on one line (whitespace runs made one space), cut to ``limit`` characters."""
+    text = " ".join(str(text).split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
@@ -34,7 +35,7 @@ def shown(value: object, limit: int = SHOWN_CHARS) -> str:
     Nested containers are cut after a few items and two levels
     (:mod:`reprlib`), so the cost is bounded whatever the value's size.
     """
-    return _cut(_REPR.repr(value), limit)
+    return one_line(_REPR.repr(value), limit)
 
 
 class InputError(ValueError):
@@ -51,6 +52,6 @@ class InputError(ValueError):
     """
 
     def __init__(self, key: str, message: str):
-        self.key = _cut(str(key), _KEY_CHARS)
-        self.message = _cut(str(message), _MESSAGE_CHARS)
+        self.key = one_line(str(key), _KEY_CHARS)
+        self.message = one_line(str(message), _MESSAGE_CHARS)
         super().__init__(f"{self.key}: {self.message}")

@@ -49,6 +49,8 @@ MAX_SEGMENTS = 256
 
 
 def _is_number(v: Any) -> bool:
+    if type(v) in (float, int):  # the common case, without the ABC check
+        return True
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
 
@@ -174,7 +176,7 @@ class Count(Rule):
         v = value
         if isinstance(v, float) and v.is_integer():
             v = int(v)
-        if not isinstance(v, numbers.Integral) or isinstance(v, bool):
+        if type(v) is not int and (not isinstance(v, numbers.Integral) or isinstance(v, bool)):
             raise InputError(key, f"expected a whole number, got {type(value).__name__} {shown(value)}")
         v = int(v)
         if v < self.lo:
@@ -299,25 +301,37 @@ class Section:
     SECTION: ClassVar[str] = ""
 
     def __post_init__(self):
-        for f in fields(self):
-            value = f.metadata["rule"](f"{self.SECTION}.{f.name}", getattr(self, f.name))
-            object.__setattr__(self, f.name, value)
+        for name, f in self.declared().items():
+            object.__setattr__(self, name, f.metadata["rule"](f"{self.SECTION}.{name}", getattr(self, name)))
+
+    @classmethod
+    def declared(cls) -> dict:
+        """Key name -> dataclass field, in declaration order (computed once per class)."""
+        table = cls.__dict__.get("_declared")
+        if table is None:
+            table = {f.name: f for f in fields(cls)}
+            setattr(cls, "_declared", table)
+        return table
 
     @classmethod
     def keys(cls) -> tuple[str, ...]:
         """The section's keys, in declaration order."""
-        return tuple(f.name for f in fields(cls))
+        return tuple(cls.declared())
 
     @classmethod
     def rule(cls, name: str) -> Rule:
         """The rule of one key."""
-        return next(f.metadata["rule"] for f in fields(cls) if f.name == name)
+        return cls.declared()[name].metadata["rule"]
 
     @classmethod
     def default(cls, name: str) -> Any:
         """The default of one key."""
-        f = next(f for f in fields(cls) if f.name == name)
+        f = cls.declared()[name]
         return f.default if f.default is not MISSING else f.default_factory()
+
+    def values(self) -> dict:
+        """Key -> value of every key (values are immutable: numbers, words, tuples)."""
+        return {name: getattr(self, name) for name in self.declared()}
 
     @classmethod
     def check(cls, name: str, value: Any, key: str | None = None) -> Any:
@@ -331,10 +345,10 @@ class Section:
             return {}
         if not isinstance(raw, dict):
             raise InputError(cls.SECTION, f"expected a mapping of keys, got {type(raw).__name__}")
-        known = cls.keys()
+        known = cls.declared()
         for name in raw:
             if name not in known:
-                raise unknown_key(cls.SECTION, name, known)
+                raise unknown_key(cls.SECTION, name, tuple(known))
         return dict(raw)
 
     @classmethod

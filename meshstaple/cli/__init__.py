@@ -26,7 +26,7 @@ import traceback
 import warnings
 
 from meshstaple import __version__
-from meshstaple.errors import InputError
+from meshstaple.errors import InputError, one_line
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
@@ -49,8 +49,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _line(text: str) -> str:
-    text = " ".join(str(text).split())
-    return text if len(text) <= _LINE else text[: _LINE - 3] + "..."
+    return one_line(text, _LINE)
 
 
 def build_parser() -> argparse.ArgumentParser:

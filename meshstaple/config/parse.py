@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable
 
@@ -19,9 +19,9 @@ from meshstaple.config.sweep import SweepSpec, read_sweep
 from meshstaple.errors import InputError, shown
 from meshstaple.particle.kinds import kind_of
 from meshstaple.particle.spec import ParticleSpec
-from meshstaple.schema import suggestion, unknown_key
+from meshstaple.schema import suggestion
 
-__all__ = ["Config", "section", "parse_config", "apply_overrides", "load_config", "read_particle"]
+__all__ = ["Config", "section", "plain", "parse_config", "apply_overrides", "load_config", "read_particle"]
 
 
 def read_particle(raw: Any, sections: dict) -> ParticleSpec:
@@ -47,6 +47,9 @@ def read_particle(raw: Any, sections: dict) -> ParticleSpec:
     return spec
 
 
+read_particle.declaration = ParticleSpec
+
+
 def section(read: Callable[[Any, dict], Any], default: Callable[[], Any] = lambda: None, design: bool = False,
             doc: str = ""):
     """Declare a top-level section of :class:`Config`.
@@ -55,7 +58,9 @@ def section(read: Callable[[Any, dict], Any], default: Callable[[], Any] = lambd
     ----------
     read : callable
         ``read(raw, sections) -> value``: the section from its raw mapping
-        (``None`` when absent), given the sections declared before it.
+        (``None`` when absent), given the sections declared before it. Its
+        ``declaration`` attribute, if any, is the :class:`~meshstaple.schema.Section`
+        whose keys docs/config.md lists.
     default : callable
         The value of an absent section, for configs built in Python.
     design : bool
@@ -65,8 +70,18 @@ def section(read: Callable[[Any, dict], Any], default: Callable[[], Any] = lambd
     return field(default_factory=default, metadata={"read": read, "design": design, "doc": doc})
 
 
-def _plain(read):
-    return lambda raw, sections: read(raw)
+def plain(declaration, optional: bool = False):
+    """The reader of a section that is one :class:`~meshstaple.schema.Section`.
+
+    Unknown keys are refused and values checked; an absent section is the
+    declaration's defaults, or ``None`` if ``optional``.
+    """
+
+    def read(raw: Any, sections: dict):
+        return None if raw is None and optional else declaration.from_mapping(raw)
+
+    read.declaration = declaration
+    return read
 
 
 @dataclass(frozen=True)
@@ -86,8 +101,8 @@ class Config:
     """
 
     particle: ParticleSpec = section(read_particle, ParticleSpec, design=True, doc="the design")
-    model: ModelSpec = section(_plain(ModelSpec.from_mapping), ModelSpec, design=True, doc="model options")
-    sampling: SamplingSpec = section(_plain(SamplingSpec.from_mapping), SamplingSpec, design=True,
+    model: ModelSpec = section(plain(ModelSpec), ModelSpec, design=True, doc="model options")
+    sampling: SamplingSpec = section(plain(SamplingSpec), SamplingSpec, design=True,
                                      doc="samples, seed, engine")
     sweep: SweepSpec | None = section(read_sweep, doc="grid axes (meshstaple sweep)")
     name: str = "config"
@@ -109,7 +124,7 @@ class Config:
         Every key of every design section is present, keys a kind does not
         take with their defaults.
         """
-        out = {name: asdict(getattr(self, name)) for name in self.design_sections()}
+        out = {name: getattr(self, name).values() for name in self.design_sections()}
         out["model"]["outputs"] = list(self.model.outputs)
         return out
 
@@ -127,7 +142,7 @@ class Config:
         raw = json.loads(json.dumps(self.to_dict(), default=list))
         for name, body in raw.items():
             declaration = type(getattr(self, name))
-            defaults = json.loads(json.dumps(asdict(declaration()), default=list))
+            defaults = json.loads(json.dumps({k: declaration.default(k) for k in body}, default=list))
             for k in [k for k, v in body.items() if v == defaults[k] and k != "kind"]:
                 del body[k]
         cs = raw["particle"].get("cross_section")

@@ -28,17 +28,24 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+def _declared_sections():
+    """(name, doc, declaration) of every section whose reader names its declaration."""
+    for f in fields(Config):
+        declaration = getattr(f.metadata.get("read"), "declaration", None)
+        if declaration is not None:
+            yield f.name, f.metadata["doc"], declaration
+
+
 def reference() -> str:
-    """Markdown tables: every key of every design section, the keys of each kind, the stream keys."""
+    """Markdown tables: every declared key of every section, the keys of each kind, the stream keys."""
     lines = []
-    for name in Config.design_sections():
-        declaration = next(f for f in fields(Config) if f.name == name).default_factory
-        lines += [f"### `{name}`", "", "| key | default | values | meaning |", "|---|---|---|---|"]
+    for name, doc, declaration in _declared_sections():
+        lines += [f"### `{name}`: {doc}", "", "| key | default | values | meaning |", "|---|---|---|---|"]
         for f in fields(declaration):
-            values, doc = f.metadata["rule"].describe(), f.metadata["doc"]
+            values, meaning = f.metadata["rule"].describe(), f.metadata["doc"]
             if (name, f.name) == ("particle", "kind"):
                 values = ", ".join(f"`{k}`" for k in KINDS)
-            lines.append(f"| `{name}.{f.name}` | {_cell(_default(f))} | {_cell(values)} | {_cell(doc)} |")
+            lines.append(f"| `{name}.{f.name}` | {_cell(_default(f))} | {_cell(values)} | {_cell(meaning)} |")
         lines.append("")
     lines += ["### Keys of each kind", "", "| kind | keys it takes | required |", "|---|---|---|"]
     for kind in KINDS.values():
@@ -46,12 +53,10 @@ def reference() -> str:
         required = ", ".join(f"`{k}`" for k in kind.required) or "-"
         lines.append(f"| `{kind.name}` | {keys} | {required} |")
     lines.append("")
-    stream = [f"`{name}.{f.name}`" for name in Config.design_sections()
-              for f in fields(next(g for g in fields(Config) if g.name == name).default_factory)
-              if f.metadata.get("stream")]
+    stream = [f"`{name}.{f.name}`" for name, _, declaration in _declared_sections()
+              for f in fields(declaration) if f.metadata.get("stream")]
     lines += [f"Keys that change the random stream: {', '.join(stream)}.", ""]
     return "\n".join(lines)
-
 
 if __name__ == "__main__":
     print(reference())

@@ -97,7 +97,11 @@ class Kind:
         return self.crossing_leg is not None and factories.legs_cross(spec.crown, spec.leg, spec.angle, spec.twist)
 
     def build(self, spec: ParticleSpec, base_dir: str | Path = ".") -> Particle:
-        """The particle a spec of this kind describes; file keys are relative to ``base_dir``."""
+        """The particle a spec of this kind describes; file keys are relative to ``base_dir``.
+
+        The spec's values are checked already: the factory runs its geometry
+        rules only (``from_checked``).
+        """
         values = {}
         for key in self.keys:
             value = getattr(spec, key)
@@ -106,7 +110,7 @@ class Kind:
                 path = Path(value)
                 value = str(path if path.is_absolute() else Path(base_dir) / path)
             values[key] = value
-        return self.function(*(values[k] for k in self.keys))
+        return self.function.from_checked(values)
 
 
 KINDS: dict[str, Kind] = {k.name: k for k in (

@@ -216,7 +216,9 @@ def declared(reference: str | None = None):
     every argument with its key's rule, then, if ``reference`` names one of
     them, that every other length is within 1e12 of it
     (:func:`~meshstaple.schema.check_ratios`), and calls the factory with
-    the normalised values. ``factory.keys`` lists the keys it takes.
+    the normalised values. ``factory.keys`` lists the keys it takes;
+    ``factory.from_checked(values)`` builds from values a
+    :class:`ParticleSpec` already checked (only the ratio rule runs).
     """
 
     def wrap(factory):
@@ -227,17 +229,20 @@ def declared(reference: str | None = None):
         if missing:
             raise TypeError(f"{factory.__name__} takes undeclared keys {sorted(missing)}")
 
-        @functools.wraps(factory)
-        def checked(*args, **kwargs):
-            bound = signature.bind(*args, **kwargs)
-            bound.apply_defaults()
-            values = {k: ParticleSpec.check(k, bound.arguments[n]) for n, k in zip(names, keys)}
+        def from_checked(values: dict):
             if reference is not None:
                 lengths = _lengths([k for k in keys if k != reference], values)
                 check_ratios(f"particle.{reference}", values[reference], lengths)
             return factory(**{n: values[k] for n, k in zip(names, keys)})
 
+        @functools.wraps(factory)
+        def checked(*args, **kwargs):
+            bound = signature.bind(*args, **kwargs)
+            bound.apply_defaults()
+            return from_checked({k: ParticleSpec.check(k, bound.arguments[n]) for n, k in zip(names, keys)})
+
         checked.keys = keys
+        checked.from_checked = from_checked
         return checked
 
     return wrap
