@@ -341,7 +341,7 @@ F9_TOLERANCE = (7.0, 0.1)
 
 
 def f9(rows) -> Cell:
-    from meshstaple.sweep.optimum import map_optimum
+    from meshstaple.analysis.optimum import map_optimum
 
     cells = rows["map"] + rows.get("refine", [])
     opt = map_optimum(cells, "phi_t")
@@ -404,7 +404,7 @@ FINDINGS = {
 
 def refine_scan(rows: dict, samples: int) -> dict:
     """A finer grid around the coarse map's fitted maximum (spacing 3°, 0.05)."""
-    from meshstaple.sweep.optimum import map_optimum
+    from meshstaple.analysis.optimum import map_optimum
 
     opt = map_optimum(rows["map"], "phi_t")
     thetas = sorted({float(np.clip(round(opt.x + 3 * k), 20, 120)) for k in range(-2, 3)})
