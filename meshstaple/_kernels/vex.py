@@ -80,28 +80,31 @@ def _norm(a):
 
 
 @nb.njit(inline="always")
+def _cross3(ax, ay, az, bx, by, bz):
+    return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+
+
+@nb.njit(inline="always")
 def piece_volume(la, lb, area, rho):
     """Steiner volume of a parallelogram of sides la, lb and area thickened by rho."""
     return 4.0 / 3.0 * math.pi * rho**3 + math.pi * rho * rho * (la + lb) + 2.0 * rho * area
 
 
 @nb.njit(inline="always")
-def _perp(a, out):
+def _perp(ax, ay, az):
     """A unit vector perpendicular to a (any, if a is zero)."""
-    if abs(a[0]) < 0.9 * (_norm(a) + 1e-300):
-        out[0], out[1], out[2] = 0.0, -a[2], a[1]
+    if abs(ax) < 0.9 * (math.sqrt(ax * ax + ay * ay + az * az) + 1e-300):
+        ox, oy, oz = 0.0, -az, ay
     else:
-        out[0], out[1], out[2] = a[2], 0.0, -a[0]
-    n = _norm(out)
+        ox, oy, oz = az, 0.0, -ax
+    n = math.sqrt(ox * ox + oy * oy + oz * oz)
     if n == 0.0:
-        out[0], out[1], out[2] = 1.0, 0.0, 0.0
-        return
-    for i in range(3):
-        out[i] /= n
+        return 1.0, 0.0, 0.0
+    return ox / n, oy / n, oz / n
 
 
 @nb.njit(cache=True)
-def _sample_capsule(p, d, length, rho, u1, u2, u3, u4, out):
+def _capsule_point(px, py, pz, dx, dy, dz, length, rho, u1, u2, u3, u4):
     """Uniform point in the capsule of axis p + t d (unit d), t in [0, length].
 
     The ball part is a uniform point of a ball whose half pointing along d is
@@ -110,42 +113,44 @@ def _sample_capsule(p, d, length, rho, u1, u2, u3, u4, out):
     vcyl = math.pi * rho * rho * length
     vball = 4.0 / 3.0 * math.pi * rho**3
     if u1 * (vcyl + vball) < vcyl:
-        e1 = np.empty(3)
-        _perp(d, e1)
-        e2 = np.empty(3)
-        _cross(d, e1, e2)
+        e1x, e1y, e1z = _perp(dx, dy, dz)
+        e2x, e2y, e2z = _cross3(dx, dy, dz, e1x, e1y, e1z)
         t = length * u1 * (vcyl + vball) / vcyl
         rr = rho * math.sqrt(u2)
         ph = 2.0 * math.pi * u3
-        for i in range(3):
-            out[i] = p[i] + t * d[i] + rr * (math.cos(ph) * e1[i] + math.sin(ph) * e2[i])
-        return
+        c = math.cos(ph)
+        s = math.sin(ph)
+        return (px + t * dx + rr * (c * e1x + s * e2x), py + t * dy + rr * (c * e1y + s * e2y),
+                pz + t * dz + rr * (c * e1z + s * e2z))
     ux, uy, uz = unit_vector(u2, u3)
     rr = rho * u4 ** (1.0 / 3.0)
-    end = length if ux * d[0] + uy * d[1] + uz * d[2] >= 0.0 else 0.0
-    out[0] = p[0] + end * d[0] + rr * ux
-    out[1] = p[1] + end * d[1] + rr * uy
-    out[2] = p[2] + end * d[2] + rr * uz
+    end = length if ux * dx + uy * dy + uz * dz >= 0.0 else 0.0
+    return px + end * dx + rr * ux, py + end * dy + rr * uy, pz + end * dz + rr * uz
 
 
 @nb.njit(cache=True)
-def _sample_piece(v0, a, b, rho, u1, u2, u3, u4, u5, out):
-    """Uniform point in (parallelogram v0 + [0,1] a + [0,1] b) (+) Ball(rho).
+def piece_point(v0, a, b, rho, u1, u2, u3, u4):
+    """Uniform point (x, y, z) in (parallelogram v0 + [0,1] a + [0,1] b) (+) Ball(rho).
 
     Steiner decomposition: the slab over the parallelogram, an outer
     half-cylinder on each edge, and a ball wedge at each vertex spanning its
-    exterior angle; each part is sampled in proportion to its volume.
+    exterior angle. ``u1`` picks the part in proportion to its volume and,
+    rescaled, gives the point's first coordinate in the slab or along the
+    edges; ``u2, u3`` (and ``u4`` in a vertex wedge or the ball of a
+    degenerate piece) give the others. A parallelogram with parallel or
+    zero-length sides is the capsule over its longest diagonal.
     """
-    n = np.empty(3)
-    _cross(a, b, n)
-    area = _norm(n)
-    la = _norm(a)
-    lb = _norm(b)
+    ax, ay, az = a[0], a[1], a[2]
+    bx, by, bz = b[0], b[1], b[2]
+    nx, ny, nz = _cross3(ax, ay, az, bx, by, bz)
+    area = math.sqrt(nx * nx + ny * ny + nz * nz)
+    la = math.sqrt(ax * ax + ay * ay + az * az)
+    lb = math.sqrt(bx * bx + by * by + bz * bz)
     if area <= 1e-12 * (la * lb + 1e-300):
-        # parallel or zero-length sides: the parallelogram is a segment
+        # parallel or zero-length sides: the parallelogram is a segment between its farthest corners
         best = -1.0
-        pa = np.empty(3)
-        pb = np.empty(3)
+        c1b = 0
+        c2b = 0
         for s1 in range(4):
             for s2 in range(s1 + 1, 4):
                 d2 = 0.0
@@ -155,20 +160,22 @@ def _sample_piece(v0, a, b, rho, u1, u2, u3, u4, u5, out):
                     d2 += (c2 - c1) ** 2
                 if d2 > best:
                     best = d2
-                    for i in range(3):
-                        pa[i] = v0[i] + (s1 & 1) * a[i] + (s1 >> 1) * b[i]
-                        pb[i] = v0[i] + (s2 & 1) * a[i] + (s2 >> 1) * b[i]
+                    c1b = s1
+                    c2b = s2
+        pax = v0[0] + (c1b & 1) * a[0] + (c1b >> 1) * b[0]
+        pay = v0[1] + (c1b & 1) * a[1] + (c1b >> 1) * b[1]
+        paz = v0[2] + (c1b & 1) * a[2] + (c1b >> 1) * b[2]
         length = math.sqrt(best)
-        d = np.empty(3)
         if length > 0.0:
-            for i in range(3):
-                d[i] = (pb[i] - pa[i]) / length
+            dx = (v0[0] + (c2b & 1) * a[0] + (c2b >> 1) * b[0] - pax) / length
+            dy = (v0[1] + (c2b & 1) * a[1] + (c2b >> 1) * b[1] - pay) / length
+            dz = (v0[2] + (c2b & 1) * a[2] + (c2b >> 1) * b[2] - paz) / length
         else:
-            d[0], d[1], d[2] = 1.0, 0.0, 0.0
-        _sample_capsule(pa, d, length, rho, u1, u2, u3, u4, out)
-        return
-    for i in range(3):
-        n[i] /= area
+            dx, dy, dz = 1.0, 0.0, 0.0
+        return _capsule_point(pax, pay, paz, dx, dy, dz, length, rho, u1, u2, u3, u4)
+    nx /= area
+    ny /= area
+    nz /= area
     vslab = 2.0 * rho * area
     vedge = math.pi * rho * rho * (la + lb)
     vvert = 4.0 / 3.0 * math.pi * rho**3
@@ -176,31 +183,12 @@ def _sample_piece(v0, a, b, rho, u1, u2, u3, u4, u5, out):
     pick = u1 * total
     if pick < vslab:
         s = pick / vslab
-        for i in range(3):
-            out[i] = v0[i] + s * a[i] + u2 * b[i] + (2.0 * u3 - 1.0) * rho * n[i]
-        return
-    # vertices in order v0, v0+a, v0+a+b, v0+b; edges e_k from vertex k to k+1
-    verts = np.empty((4, 3))
-    edges = np.empty((4, 3))
-    for i in range(3):
-        verts[0, i] = v0[i]
-        verts[1, i] = v0[i] + a[i]
-        verts[2, i] = v0[i] + a[i] + b[i]
-        verts[3, i] = v0[i] + b[i]
-        edges[0, i] = a[i]
-        edges[1, i] = b[i]
-        edges[2, i] = -a[i]
-        edges[3, i] = -b[i]
-    # outward in-plane normals: the polygon winds counter-clockwise about n
-    outw = np.empty((4, 3))
-    tmp = np.empty(3)
-    for k in range(4):
-        _cross(edges[k], n, tmp)
-        ln = _norm(tmp)
-        for i in range(3):
-            outw[k, i] = tmp[i] / ln
+        w = (2.0 * u3 - 1.0) * rho
+        return (v0[0] + s * ax + u2 * bx + w * nx, v0[1] + s * ay + u2 * by + w * ny,
+                v0[2] + s * az + u2 * bz + w * nz)
     if pick < vslab + vedge:
-        # four half-cylinders, of volume pi rho^2 / 2 per unit length
+        # four half-cylinders, of volume pi rho^2 / 2 per unit length; edge k runs from
+        # vertex k to k+1 (vertices v0, v0+a, v0+a+b, v0+b: counter-clockwise about n)
         target = (pick - vslab) / vedge * (la + lb)
         lens = (la, lb, la, lb)
         acc = 0.0
@@ -213,10 +201,13 @@ def _sample_piece(v0, a, b, rho, u1, u2, u3, u4, u5, out):
         t = min(max((target - acc) / (0.5 * lens[k]), 0.0), 1.0)
         rr = rho * math.sqrt(u2)
         ph = math.pi * (u3 - 0.5)
-        for i in range(3):
-            out[i] = verts[k, i] + t * edges[k, i] + rr * (math.cos(ph) * outw[k, i] + math.sin(ph) * n[i])
-        return
-    # vertex wedges: vertex k lies between edge k-1 (normal outw[k-1]) and edge k
+        px, py, pz, ex, ey, ez = _edge(v0, ax, ay, az, bx, by, bz, k)
+        ox, oy, oz = _outward(ex, ey, ez, nx, ny, nz)
+        c = math.cos(ph)
+        sn = math.sin(ph)
+        return (px + t * ex + rr * (c * ox + sn * nx), py + t * ey + rr * (c * oy + sn * ny),
+                pz + t * ez + rr * (c * oz + sn * nz))
+    # vertex wedges: vertex k lies between edge k-1 (outward normal w0) and edge k
     cosg = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb)
     gamma = math.acos(min(1.0, max(-1.0, cosg)))
     ext = (math.pi - gamma, gamma, math.pi - gamma, gamma)
@@ -229,14 +220,37 @@ def _sample_piece(v0, a, b, rho, u1, u2, u3, u4, u5, out):
             break
         acc += ext[kk]
     phi = min(max(target - acc, 0.0), ext[k])
-    w0 = outw[(k + 3) % 4]
-    w1 = np.empty(3)
-    _cross(n, w0, w1)
+    px, py, pz, ex, ey, ez = _edge(v0, ax, ay, az, bx, by, bz, k)
+    _, _, _, fx, fy, fz = _edge(v0, ax, ay, az, bx, by, bz, (k + 3) % 4)
+    w0x, w0y, w0z = _outward(fx, fy, fz, nx, ny, nz)
+    w1x, w1y, w1z = _cross3(nx, ny, nz, w0x, w0y, w0z)
     mu = 2.0 * u3 - 1.0
     sm = math.sqrt(max(0.0, 1.0 - mu * mu))
     rr = rho * u4 ** (1.0 / 3.0)
-    for i in range(3):
-        out[i] = verts[k, i] + rr * (mu * n[i] + sm * (math.cos(phi) * w0[i] + math.sin(phi) * w1[i]))
+    c = math.cos(phi)
+    sn = math.sin(phi)
+    return (px + rr * (mu * nx + sm * (c * w0x + sn * w1x)), py + rr * (mu * ny + sm * (c * w0y + sn * w1y)),
+            pz + rr * (mu * nz + sm * (c * w0z + sn * w1z)))
+
+
+@nb.njit(inline="always")
+def _edge(v0, ax, ay, az, bx, by, bz, k):
+    """Start vertex and vector of edge k of the parallelogram v0, v0+a, v0+a+b, v0+b."""
+    if k == 0:
+        return v0[0], v0[1], v0[2], ax, ay, az
+    if k == 1:
+        return v0[0] + ax, v0[1] + ay, v0[2] + az, bx, by, bz
+    if k == 2:
+        return v0[0] + ax + bx, v0[1] + ay + by, v0[2] + az + bz, -ax, -ay, -az
+    return v0[0] + bx, v0[1] + by, v0[2] + bz, -bx, -by, -bz
+
+
+@nb.njit(inline="always")
+def _outward(ex, ey, ez, nx, ny, nz):
+    """Unit in-plane outward normal e x n of an edge of a counter-clockwise polygon."""
+    ox, oy, oz = _cross3(ex, ey, ez, nx, ny, nz)
+    ln = math.sqrt(ox * ox + oy * oy + oz * oz)
+    return ox / ln, oy / ln, oz / ln
 
 
 @nb.njit(cache=True, parallel=True)
@@ -293,9 +307,8 @@ def union_samples(segs1, segs2, rho, key, n, mode, bases, mean_total):
             b[j] = rot2[l, 0, j] - rot2[l, 1, j]
             v0[j] = segs1[k, 0, j] - rot2[l, 0, j]
         x = np.empty(3)
-        _sample_piece(v0, a, b, rho, uniform(key, c + np.uint64(4)), uniform(key, c + np.uint64(5)),
-                      uniform(key, c + np.uint64(6)), uniform(key, c + np.uint64(7)),
-                      uniform(key, c + np.uint64(8)), x)
+        x[0], x[1], x[2] = piece_point(v0, a, b, rho, uniform(key, c + np.uint64(4)), uniform(key, c + np.uint64(5)),
+                                       uniform(key, c + np.uint64(6)), uniform(key, c + np.uint64(7)))
         count = 1
         qa = np.empty(3)
         qb = np.empty(3)

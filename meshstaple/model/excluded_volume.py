@@ -23,6 +23,14 @@ Two estimators of the same orientation-averaged excluded volume:
     holding the point). For isotropic orientations
     :math:`E|\sin\gamma| = \pi/4` gives :math:`E[W]` in closed form and is used
     as a control variate. No sample is wasted outside the overlap region.
+    One pseudo-random point per rotation.
+
+``rqmc`` (round backbones; the default in isotropic mode)
+    The same union estimator driven by randomised quasi-Monte Carlo: R
+    independently scrambled Sobol sequences over the rotation and the
+    in-piece coordinates, P points per rotation (a digitally shifted net),
+    the same control variate. The estimate is the mean of the R replicate
+    estimates, its standard error their spread over :math:`\sqrt{R}`.
 """
 
 from __future__ import annotations
@@ -33,10 +41,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from meshstaple._kernels import sampling as ks
+from meshstaple._kernels import sobol
 from meshstaple._kernels import vex as kv
+from meshstaple._kernels import vex_rqmc as kq
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
-from meshstaple.model.montecarlo import Budget, run_chunks
+from meshstaple.model.montecarlo import Budget, run_chunks, run_scrambles
 from meshstaple._kernels.sampling import FIXED, ISOTROPIC, PANCAKE
 from meshstaple.particle.orient import pancake_bases
 from meshstaple.particle.particle import Particle
@@ -51,6 +61,10 @@ __all__ = [
 ]
 
 STREAM = 1
+ESTIMATORS = ("auto", "rqmc", "union", "plain")
+SCRAMBLES = 16  # R: replicates of the rqmc estimator
+ROTATION_POINTS = 16  # P: rqmc points per rotation, chosen by measurement (docs/performance.md)
+MAX_ROTATION_POINTS = 1024
 
 
 @dataclass(frozen=True)
@@ -60,14 +74,20 @@ class ExcludedVolumeResult:
     Attributes
     ----------
     v_ex : Estimate
-        Excluded volume [length^3].
+        Excluded volume [length^3]. For ``rqmc`` the standard error is the
+        spread of the R replicate estimates over sqrt(R) (R - 1 degrees of
+        freedom) and ``n_samples`` counts points: R x rotations x P.
     stats : RunStats
     estimator : str
-        ``plain`` or ``union``.
+        ``plain``, ``union`` or ``rqmc``.
     backend : str
         ``capsule`` or ``mesh``.
     sampling_radius : float
         Radius of the placement ball of the plain estimator [length].
+    scrambles : int or None
+        R, for ``rqmc``.
+    rotation_points : int or None
+        P, for ``rqmc``.
     """
 
     v_ex: Estimate
@@ -75,6 +95,8 @@ class ExcludedVolumeResult:
     estimator: str
     backend: str
     sampling_radius: float
+    scrambles: int | None = None
+    rotation_points: int | None = None
 
 
 def orientation_bases(p1: Particle, p2: Particle, orientation: str, pancake_rule: str = "symmetric"):
@@ -97,9 +119,10 @@ class ExcludedVolume:
 
     Parameters
     ----------
-    estimator : {"auto", "union", "plain"}
-        ``auto`` is ``union`` for round backbones on the capsule backend and
-        ``plain`` otherwise.
+    estimator : {"auto", "rqmc", "union", "plain"}
+        ``auto`` is ``rqmc`` for round backbones on the capsule backend in
+        isotropic mode, ``union`` for them in pancake mode or at a fixed
+        relative rotation, and ``plain`` otherwise.
     orientation : {"isotropic", "pancake"}
     pancake_rule : {"symmetric", "minimum"}
         See :mod:`meshstaple.particle.orient`.
@@ -114,6 +137,10 @@ class ExcludedVolume:
     relative_rotation : (3, 3) float, optional
         Hold particle 2 at this orientation instead of averaging
         (validation against closed forms at a fixed angle).
+    scrambles : int
+        R, independent scrambles of the ``rqmc`` estimator (at least 2).
+    rotation_points : int
+        P, ``rqmc`` points per rotation (a power of two).
     """
 
     def __init__(
@@ -125,7 +152,17 @@ class ExcludedVolume:
         backend: str = "auto",
         segments: int = 32,
         relative_rotation: np.ndarray | None = None,
+        scrambles: int = SCRAMBLES,
+        rotation_points: int = ROTATION_POINTS,
     ):
+        if estimator not in ESTIMATORS:
+            raise InputError("sampling.estimator", f"{estimator!r} is not one of {', '.join(ESTIMATORS)}")
+        if not (isinstance(scrambles, int) and scrambles >= 2):
+            raise InputError("sampling.scrambles", f"must be a whole number >= 2, got {scrambles!r}")
+        if not (isinstance(rotation_points, int) and rotation_points >= 1
+                and rotation_points & (rotation_points - 1) == 0 and rotation_points <= MAX_ROTATION_POINTS):
+            raise InputError("sampling.rotation_points",
+                             f"must be a power of two from 1 to {MAX_ROTATION_POINTS}, got {rotation_points!r}")
         self.estimator = estimator
         self.orientation = orientation
         self.pancake_rule = pancake_rule
@@ -133,6 +170,8 @@ class ExcludedVolume:
         self.backend = backend
         self.segments = segments
         self.relative_rotation = relative_rotation
+        self.scrambles = scrambles
+        self.rotation_points = rotation_points
 
     def _resolve(self, p1: Particle, p2: Particle) -> tuple[str, str]:
         round_pair = p1.is_round and p2.is_round
@@ -143,9 +182,11 @@ class ExcludedVolume:
             raise InputError("sampling.backend", "capsule needs round cross-sections; use mesh or auto")
         estimator = self.estimator
         if estimator == "auto":
-            estimator = "union" if backend == "capsule" else "plain"
-        if estimator == "union" and backend != "capsule":
-            raise InputError("sampling.estimator", "union needs round backbones on the capsule backend; use plain")
+            isotropic = self.orientation == "isotropic" and self.relative_rotation is None
+            estimator = ("rqmc" if isotropic else "union") if backend == "capsule" else "plain"
+        if estimator in ("union", "rqmc") and backend != "capsule":
+            raise InputError("sampling.estimator",
+                             f"{estimator} needs round backbones on the capsule backend; use plain")
         return estimator, backend
 
     def run(
@@ -193,6 +234,8 @@ class ExcludedVolume:
         s1 = p1.body_segments
         s2 = p2.body_segments
         rho = 0.5 * (p1.cross_section.a + p2.cross_section.a)
+        if estimator == "rqmc":
+            return self._run_rqmc(s1, s2, rho, mode, bases, seed, budget, progress, observer, backend, radius)
         if estimator == "union":
             mean_total = _mean_total(s1, s2, rho) if mode == ISOTROPIC else -1.0
             if mode == FIXED:
@@ -232,6 +275,31 @@ class ExcludedVolume:
         watch = (lambda acc, t: observer(estimate(acc), t)) if observer is not None else None
         acc, stats = run_chunks(kernel, 1, seed, budget, rse=rse, stream=STREAM, progress=progress, observer=watch)
         return ExcludedVolumeResult(estimate(acc), stats, estimator, backend, float(radius))
+
+    def _run_rqmc(self, s1, s2, rho, mode, bases, seed, budget, progress, observer, backend, radius):
+        """The ``rqmc`` estimator: R scrambles of the union kernel at P points per rotation."""
+        mean_total = _mean_total(s1, s2, rho) if mode == ISOTROPIC else -1.0
+        if mode == FIXED:
+            mean_total = _fixed_total(s1, s2, rho, bases[0])
+        net = rotation_net(self.rotation_points)
+
+        def kernel(columns, shifts, start, count):
+            return kq.union_scores(s1, s2, rho, columns, shifts, start, count, net, mode, bases, mean_total)
+
+        def estimate(reps):
+            return Estimate(reps.mean, reps.stderr, reps.n)
+
+        watch = (lambda reps, t: observer(estimate(reps), t)) if observer is not None else None
+        reps, stats = run_scrambles(kernel, kq.DIMS, seed, budget, scrambles=self.scrambles,
+                                    samples_per_row=self.rotation_points, stream=STREAM, progress=progress,
+                                    observer=watch)
+        return ExcludedVolumeResult(estimate(reps), stats, "rqmc", backend, float(radius), self.scrambles,
+                                    self.rotation_points)
+
+
+def rotation_net(points: int) -> np.ndarray:
+    """(P, 5) int64: the first P unscrambled Sobol points over a rotation's point dimensions."""
+    return sobol.digit_block(sobol.generator_columns(kq.POINT_DIMS), np.zeros(kq.POINT_DIMS, dtype=np.int64), 0, points)
 
 
 def _ball_points(u1, u2, u3, radius):

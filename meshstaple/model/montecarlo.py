@@ -1,11 +1,20 @@
-"""A chunked Monte Carlo driver: reproducible streams, stopping rules, progress.
+"""Monte Carlo drivers: reproducible streams, stopping rules, progress.
 
-Samples are drawn in chunks of a fixed size; chunk c uses the key of the
-SeedSequence child (stream, c) of the run's seed. A run therefore gives the
-same numbers for the same seed, chunk size and sample count on any number of
-threads or processes. Runs stop at a fixed sample count, at a target relative
-standard error, or when a time budget is spent, whichever comes first
-(checked between chunks).
+:func:`run_chunks` (pseudo-random Monte Carlo): samples are drawn in chunks
+of a fixed size; chunk c uses the key of the SeedSequence child (stream, c)
+of the run's seed. A run therefore gives the same numbers for the same seed,
+chunk size and sample count on any number of threads or processes. Runs stop
+at a fixed sample count, at a target relative standard error, or when a time
+budget is spent, whichever comes first (checked between chunks).
+
+:func:`run_scrambles` (randomised quasi-Monte Carlo): R independently
+scrambled Sobol sequences, scramble r drawn from the SeedSequence child
+(stream, SCRAMBLES, r) of the seed. Each scramble's estimate is the mean of
+its values; the run's estimate is the mean of the R replicate estimates and
+its standard error their standard deviation over sqrt(R). Every scramble is
+extended in rounds that double its length, under the same stopping rules
+(checked between rounds). Prefixes of a Sobol sequence whose length is not
+a power of two are still unbiased, only less balanced.
 """
 
 from __future__ import annotations
@@ -17,12 +26,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from meshstaple._kernels import sobol
 from meshstaple._kernels.sampling import chunk_key
 from meshstaple.model.estimate import RunStats
 
-__all__ = ["Budget", "Accumulator", "run_chunks"]
+__all__ = ["Budget", "Accumulator", "run_chunks", "Replicates", "run_scrambles"]
 
 MIN_CHUNKS_FOR_TARGET = 4
+SCRAMBLES = 0x5C  # spawn-key tag of the scrambles, apart from the chunk keys (stream, c)
+FIRST_ROWS = 32  # points of each scramble in the first round of run_scrambles
 
 
 @dataclass(frozen=True)
@@ -133,3 +145,144 @@ def run_chunks(
             target_met = False if budget.target_rse is not None else None
             break
     return acc, RunStats(acc.n, seed, time.perf_counter() - t0, stop, target_met)
+
+
+class Replicates:
+    """Running per-scramble sums of a randomised quasi-Monte Carlo run.
+
+    Attributes
+    ----------
+    sums : (R,) float
+        Sum of each scramble's values.
+    rows : int
+        Points of every scramble so far (the same for all).
+    samples_per_row : int
+        Samples behind one value (points per rotation, for V_ex).
+    """
+
+    def __init__(self, scrambles: int, samples_per_row: int = 1):
+        self.sums = np.zeros(scrambles)
+        self.rows = 0
+        self.samples_per_row = samples_per_row
+
+    def add(self, values: np.ndarray) -> None:
+        """Add one round: (R, n) values, n more points of every scramble."""
+        self.sums += values.sum(axis=1)
+        self.rows += values.shape[1]
+
+    @property
+    def n(self) -> int:
+        """Samples: scrambles x rows x samples per row."""
+        return len(self.sums) * self.rows * self.samples_per_row
+
+    @property
+    def means(self) -> np.ndarray:
+        """(R,) replicate estimates."""
+        return self.sums / max(self.rows, 1)
+
+    @property
+    def mean(self) -> float:
+        return float(self.means.mean())
+
+    @property
+    def stderr(self) -> float:
+        """Standard deviation of the replicate estimates over sqrt(R)."""
+        return float(self.means.std(ddof=1) / math.sqrt(len(self.sums)))
+
+    @property
+    def rse(self) -> float:
+        m = self.mean
+        return self.stderr / abs(m) if m != 0 else math.inf
+
+
+def scramble_set(seed: int, stream: int, scrambles: int, dims: int) -> tuple[np.ndarray, np.ndarray]:
+    """Scrambled Sobol generators of a run: (R, dims, DIGITS) columns and (R, dims) shifts.
+
+    Scramble r comes from the SeedSequence child (stream, SCRAMBLES, r) of ``seed``.
+    """
+    base = sobol.generator_columns(dims)
+    parent = np.random.SeedSequence(int(seed), spawn_key=(int(stream), SCRAMBLES))
+    pairs = [sobol.scramble(base, np.random.default_rng(child)) for child in parent.spawn(scrambles)]
+    return np.stack([c for c, _ in pairs]), np.stack([s for _, s in pairs])
+
+
+def run_scrambles(
+    kernel: Callable[[np.ndarray, np.ndarray, int, int], np.ndarray],
+    dims: int,
+    seed: int,
+    budget: Budget,
+    scrambles: int = 16,
+    samples_per_row: int = 1,
+    stream: int = 0,
+    progress: Callable[[int, float], None] | None = None,
+    observer: Callable[[Replicates, float], None] | None = None,
+) -> tuple[Replicates, RunStats]:
+    """Run ``kernel(columns, shifts, start, count) -> (R, count)`` in doubling rounds.
+
+    Parameters
+    ----------
+    kernel : callable
+        Values at points start..start+count-1 of every scramble, given the
+        scrambled generators of :func:`scramble_set`.
+    dims : int
+        Dimensions of a point.
+    seed : int
+    budget : Budget
+        ``samples`` (without ``target_rse``) caps the samples, counted as
+        R x points x ``samples_per_row`` and rounded down to a multiple of
+        R x ``samples_per_row`` (at least one point per scramble).
+        ``target_rse`` and ``time_budget`` stop the run between rounds. With a
+        target, a round is shortened to the points that the target needs if
+        the error falls as 1/sqrt(n) (at least an eighth of the length so
+        far); a round that the time left cannot hold (at the last round's
+        rate) is shortened to fit, or not started. ``chunk`` is not used.
+    scrambles : int
+        R, the number of independent scrambles (replicates).
+    samples_per_row : int
+        Samples behind one value, for the count.
+    stream : int
+    progress, observer : callable, optional
+        Called after each round with (samples, rse), and with (replicates,
+        seconds elapsed).
+    """
+    columns, shifts = scramble_set(seed, stream, scrambles, dims)
+    reps = Replicates(scrambles, samples_per_row)
+    cap = 2**sobol.DIGITS
+    if budget.target_rse is None:
+        cap = min(cap, max(budget.samples // (scrambles * samples_per_row), 1))
+    t0 = time.perf_counter()
+    stop = "samples"
+    target_met = None
+    per_row = None
+    while True:
+        n = min(reps.rows or FIRST_ROWS, cap - reps.rows)
+        if reps.rows and budget.target_rse is not None and math.isfinite(reps.rse):
+            # the points the target needs at the 1/n rate of Monte Carlo (quasi-Monte Carlo does no worse)
+            need = math.ceil(reps.rows * (1.05 * (reps.rse / budget.target_rse) ** 2 - 1.0))
+            n = min(n, max(need, reps.rows // 8, 1))
+        if n <= 0:
+            break
+        if budget.time_budget is not None and per_row is not None:
+            n = min(n, int((budget.time_budget - (time.perf_counter() - t0)) / per_row))
+            if n < 1:
+                stop = "time_budget"
+                target_met = False if budget.target_rse is not None else None
+                break
+        t_round = time.perf_counter()
+        reps.add(kernel(columns, shifts, reps.rows, n))
+        per_row = (time.perf_counter() - t_round) / n
+        current = reps.rse
+        if progress is not None:
+            progress(reps.n, current)
+        if observer is not None:
+            observer(reps, time.perf_counter() - t0)
+        if budget.target_rse is not None and current <= budget.target_rse:
+            stop, target_met = "target_rse", True
+            break
+        if budget.time_budget is not None and time.perf_counter() - t0 >= budget.time_budget:
+            stop = "time_budget"
+            target_met = False if budget.target_rse is not None else None
+            break
+    if stop == "samples" and budget.target_rse is not None:
+        target_met = False  # the sequences' 2^DIGITS points ran out first
+    return reps, RunStats(reps.n, seed, time.perf_counter() - t0, stop, target_met)
