@@ -87,6 +87,13 @@ def _count(key: str, v: Any, minimum: int = 1) -> int:
     return v
 
 
+def _power_of_two(key: str, v: Any) -> int:
+    n = _count(key, v)
+    if n & (n - 1) or n > 1024:
+        raise InputError(key, f"must be a power of two from 1 to 1024, got {v!r}")
+    return n
+
+
 def _choice(options: tuple[str, ...]):
     def check(key: str, v: Any) -> str:
         if v not in options:
@@ -206,7 +213,9 @@ _SAMPLING = {
     "samples": (_count, 200000),
     "seed": (lambda k, v: _count(k, v, 0), 1),
     "backend": (_choice(("auto", "capsule", "mesh")), "auto"),
-    "estimator": (_choice(("auto", "union", "plain")), "auto"),
+    "estimator": (_choice(("auto", "rqmc", "union", "plain")), "auto"),
+    "scrambles": (lambda k, v: _count(k, v, 16), 16),
+    "rotation_points": (_power_of_two, 16),
     "target_rse": (_optional(_positive), None),
     "time_budget": (_optional(_positive), None),
     "directions": (_count, 1),
@@ -262,6 +271,8 @@ class SamplingSpec:
     seed: int = 1
     backend: str = "auto"
     estimator: str = "auto"
+    scrambles: int = 16
+    rotation_points: int = 16
     target_rse: float | None = None
     time_budget: float | None = None
     directions: int = 1

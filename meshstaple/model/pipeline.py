@@ -125,6 +125,8 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         sampling_radius=model.sampling_radius,
         backend=sampling.backend,
         segments=sampling.segments,
+        scrambles=sampling.scrambles,
+        rotation_points=sampling.rotation_points,
     )
     stage_progress = (lambda n, r: progress("v_ex", n, r)) if progress else None
     vex = vex_model.run(particle, seed=sampling.seed, budget=budget, progress=stage_progress)
