@@ -11,6 +11,11 @@ P points of every rotation are a shifted net over (piece, then the four
 in-piece uniforms of :func:`~meshstaple._kernels.vex.piece_point`). Pieces,
 their cumulative volumes and bounding spheres are set up once per rotation
 and shared by its P points.
+
+The kernel runs on one thread and releases the GIL; the driver
+(:func:`~meshstaple.model.montecarlo.run_scrambles`) runs groups of
+scrambles on parallel threads, which compiles much faster than a numba
+parallel loop.
 """
 
 from __future__ import annotations
@@ -28,10 +33,9 @@ from meshstaple._kernels.vex import piece_point, piece_volume
 ROTATION_DIMS = 3
 POINT_DIMS = 5
 DIMS = ROTATION_DIMS + POINT_DIMS
-BLOCK = 64  # rotations per parallel task, sharing scratch arrays
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, nogil=True)
 def union_scores(segs1, segs2, rho, columns, shifts, start, count, net, mode, bases, mean_total):
     """Per-rotation union score at points start..start+count-1 of each scramble.
 
@@ -65,21 +69,18 @@ def union_scores(segs1, segs2, rho, columns, shifts, start, count, net, mode, ba
     out = np.empty((nseq, count))
     m2 = segs2.shape[0]
     npc = segs1.shape[0] * m2
-    nblocks = (nseq * count + BLOCK - 1) // BLOCK
-    for blk in nb.prange(nblocks):
-        R = np.empty((3, 3))
-        t1 = np.empty((3, 3))
-        t2 = np.empty((3, 3))
-        sh = np.empty(POINT_DIMS, dtype=np.int64)
-        rot2 = np.empty((m2, 2, 3))
-        geo = np.empty((npc, 9))
-        cum = np.empty(npc)
-        sph = np.empty((npc, 4))
-        for job in range(blk * BLOCK, min(nseq * count, (blk + 1) * BLOCK)):
-            r = job // count
-            i = job % count
-            cols = columns[r]
-            shift = shifts[r]
+    R = np.empty((3, 3))
+    t1 = np.empty((3, 3))
+    t2 = np.empty((3, 3))
+    sh = np.empty(POINT_DIMS, dtype=np.int64)
+    rot2 = np.empty((m2, 2, 3))
+    geo = np.empty((npc, 9))
+    cum = np.empty(npc)
+    sph = np.empty((npc, 4))
+    for r in range(nseq):
+        cols = columns[r]
+        shift = shifts[r]
+        for i in range(count):
             idx = np.int64(start + i)
             relative_rotation(mode, to_unit(sobol_digits(cols, shift, idx, 0)),
                               to_unit(sobol_digits(cols, shift, idx, 1)), to_unit(sobol_digits(cols, shift, idx, 2)),

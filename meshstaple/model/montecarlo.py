@@ -22,8 +22,10 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from meshstaple._kernels import sobol
@@ -222,8 +224,11 @@ def run_scrambles(
     Parameters
     ----------
     kernel : callable
-        Values at points start..start+count-1 of every scramble, given the
-        scrambled generators of :func:`scramble_set`.
+        Values at points start..start+count-1 of the scrambles whose
+        generators (rows of :func:`scramble_set`) it is given. It must
+        release the GIL: groups of scrambles run on ``numba.get_num_threads()``
+        threads. Each value depends only on its scramble and index, so the
+        numbers do not depend on the thread count.
     dims : int
         Dimensions of a point.
     seed : int
@@ -247,6 +252,16 @@ def run_scrambles(
     """
     columns, shifts = scramble_set(seed, stream, scrambles, dims)
     reps = Replicates(scrambles, samples_per_row)
+    threads = max(1, min(numba.get_num_threads(), scrambles))
+    groups = np.array_split(np.arange(scrambles), threads)
+    pool = ThreadPoolExecutor(threads) if threads > 1 else None
+
+    def evaluate(start, count):
+        if pool is None:
+            return kernel(columns, shifts, start, count)
+        parts = pool.map(lambda g: kernel(columns[g[0]:g[-1] + 1], shifts[g[0]:g[-1] + 1], start, count), groups)
+        return np.concatenate(list(parts))
+
     cap = 2**sobol.DIGITS
     if budget.target_rse is None:
         cap = min(cap, max(budget.samples // (scrambles * samples_per_row), 1))
@@ -269,7 +284,7 @@ def run_scrambles(
                 target_met = False if budget.target_rse is not None else None
                 break
         t_round = time.perf_counter()
-        reps.add(kernel(columns, shifts, reps.rows, n))
+        reps.add(evaluate(reps.rows, n))
         per_row = (time.perf_counter() - t_round) / n
         current = reps.rse
         if progress is not None:
@@ -283,6 +298,8 @@ def run_scrambles(
             stop = "time_budget"
             target_met = False if budget.target_rse is not None else None
             break
+    if pool is not None:
+        pool.shutdown()
     if stop == "samples" and budget.target_rse is not None:
         target_met = False  # the sequences' 2^DIGITS points ran out first
     return reps, RunStats(reps.n, seed, time.perf_counter() - t0, stop, target_met)
