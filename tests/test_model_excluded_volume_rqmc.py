@@ -133,7 +133,6 @@ def test_pancake_rqmc_agrees_with_union():
     q = ExcludedVolume(estimator="rqmc", orientation="pancake").run(p, seed=1, budget=Budget(samples=200000))
     u = ExcludedVolume(estimator="union", orientation="pancake").run(p, seed=2, budget=Budget(samples=300000))
     assert agree(q.v_ex, u.v_ex)
-    assert ExcludedVolume(orientation="pancake").run(p, seed=1, budget=Budget(samples=1000)).estimator == "union"
 
 
 @pytest.mark.parametrize("kwargs", [dict(angle=90), dict(angle=60, diameter=0.3)])
@@ -189,11 +188,12 @@ def test_same_seed_same_numbers_whatever_the_threads():
     assert ExcludedVolume(estimator="rqmc").run(p, seed=10, budget=budget).v_ex.value != runs[0].value
 
 
-def test_auto_picks_rqmc_for_isotropic_round_backbones():
+def test_auto_picks_rqmc_for_round_backbones():
     p = staple()
-    assert ExcludedVolume().run(p, seed=1, budget=Budget(samples=1000)).estimator == "rqmc"
-    fixed = ExcludedVolume(relative_rotation=np.eye(3)).run(p, seed=1, budget=Budget(samples=1000))
-    assert fixed.estimator == "union"
+    for orientation in ("isotropic", "pancake"):
+        r = ExcludedVolume(orientation=orientation).run(p, seed=1, budget=Budget(samples=1000))
+        assert r.estimator == "rqmc"
+    assert ExcludedVolume(backend="mesh").run(p, seed=1, budget=Budget(samples=1000)).estimator == "plain"
     with pytest.raises(ValueError, match="sampling.estimator"):
         ExcludedVolume(estimator="rqmc", backend="mesh").run(p, budget=Budget(samples=10))
 

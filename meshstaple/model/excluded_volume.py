@@ -25,12 +25,14 @@ Two estimators of the same orientation-averaged excluded volume:
     as a control variate. No sample is wasted outside the overlap region.
     One pseudo-random point per rotation.
 
-``rqmc`` (round backbones; the default in isotropic mode)
+``rqmc`` (round backbones; the default)
     The same union estimator driven by randomised quasi-Monte Carlo: R
     independently scrambled Sobol sequences over the rotation and the
     in-piece coordinates, P points per rotation (a digitally shifted net),
-    the same control variate. The estimate is the mean of the R replicate
-    estimates, its standard error their spread over :math:`\sqrt{R}`.
+    the same control variate where E[W] is known (isotropic or fixed
+    orientations; pancake rests go without it). The estimate is the mean of
+    the R replicate estimates, its standard error their spread over
+    :math:`\sqrt{R}`.
 """
 
 from __future__ import annotations
@@ -120,9 +122,8 @@ class ExcludedVolume:
     Parameters
     ----------
     estimator : {"auto", "rqmc", "union", "plain"}
-        ``auto`` is ``rqmc`` for round backbones on the capsule backend in
-        isotropic mode, ``union`` for them in pancake mode or at a fixed
-        relative rotation, and ``plain`` otherwise.
+        ``auto`` is ``rqmc`` for round backbones on the capsule backend and
+        ``plain`` otherwise.
     orientation : {"isotropic", "pancake"}
     pancake_rule : {"symmetric", "minimum"}
         See :mod:`meshstaple.particle.orient`.
@@ -182,8 +183,7 @@ class ExcludedVolume:
             raise InputError("sampling.backend", "capsule needs round cross-sections; use mesh or auto")
         estimator = self.estimator
         if estimator == "auto":
-            isotropic = self.orientation == "isotropic" and self.relative_rotation is None
-            estimator = ("rqmc" if isotropic else "union") if backend == "capsule" else "plain"
+            estimator = "rqmc" if backend == "capsule" else "plain"
         if estimator in ("union", "rqmc") and backend != "capsule":
             raise InputError("sampling.estimator",
                              f"{estimator} needs round backbones on the capsule backend; use plain")
