@@ -1,14 +1,15 @@
 """Excluded-volume performance: figure of merit of each estimator against a yardstick, same run.
 
 For the standard staple (theta = 90 degrees) and theta = 60 degrees on the
-capsule backend, each estimator runs to a target relative standard error and
+capsule backend, the rqmc and union estimators run to 0.02% relative standard error and
 its figure of merit FoM = 1 / (rse^2 x wall time) is given as a ratio to the
 yardstick measured in the same process just before and after it: the plain
 estimator of Eq. (1) (uniform points in the ball R1 + R2, Haar rotations,
 segment-distance tests per point). Ratios measured this way hold on a shared
 machine; absolute times do not. It also reports the cold compile time of the
 rqmc estimator (a fresh numba cache, in a subprocess) and, with
-``--points``, the figure of merit against the points per rotation P.
+``--points``, the figure of merit against the points per rotation P. About
+40 s on an idle 2-core machine (--points: 30 s more).
 
     python benchmarks/vex.py [--points]
 """
@@ -32,7 +33,8 @@ from meshstaple.model.montecarlo import Budget
 from meshstaple.particle import staple
 
 YARDSTICK_SAMPLES = 2_000_000
-RUNS = (("rqmc", 2e-4), ("union", 2e-4), ("plain", 2e-3))
+TARGET = 2e-4
+POINTS = (1, 2, 4, 8, 16, 32, 64)
 
 
 def cpu_model() -> str:
@@ -54,12 +56,12 @@ def yardstick(p, seed) -> float:
     return fom(ExcludedVolume(estimator="plain").run(p, seed=seed, budget=Budget(samples=YARDSTICK_SAMPLES)))
 
 
-def measured(p, estimator, budget, seed, **kwargs):
-    """(result, FoM ratio to the mean of the yardsticks just before and after)."""
+def bracketed(p, runs, seed):
+    """Run the callables in ``runs`` between two yardsticks; (results, mean yardstick FoM)."""
     before = yardstick(p, seed + 1000)
-    r = ExcludedVolume(estimator=estimator, **kwargs).run(p, seed=seed, budget=budget)
+    results = [run() for run in runs]
     after = yardstick(p, seed + 2000)
-    return r, fom(r) / (0.5 * (before + after)), 0.5 * (before + after)
+    return results, 0.5 * (before + after)
 
 
 COLD = """
@@ -76,7 +78,7 @@ print(t1 - t0, t2 - t1, time.perf_counter() - t2)
 """
 
 
-def cold_compile(estimator: str) -> tuple[float, float]:
+def cold_compile(estimator: str = "rqmc") -> tuple[float, float]:
     """(import, first run - second run) seconds in a fresh process with an empty numba cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
@@ -97,33 +99,32 @@ def main() -> None:
     print(f"load average at start: {os.getloadavg()[0]:.1f}\n")
     print("| θ | estimator | target rse | reached rse | samples | wall [s] | FoM 1/(rse² t) | FoM / yardstick |")
     print("|---|---|---|---|---|---|---|---|")
+    budget = Budget(target_rse=TARGET, time_budget=60.0)
     for angle in (90.0, 60.0):
         p = staple(angle=angle)
-        for est, target in RUNS:
-            r, ratio, ref = measured(p, est, Budget(target_rse=target, time_budget=60.0), 1)
-            print(f"| {angle:.0f}° | {est} | {target:.2%} | {r.v_ex.rse:.4%} | {r.stats.samples:,} | "
-                  f"{r.stats.wall_s:.2f} | {fom(r):.3g} | {ratio:.0f}× |", flush=True)
-        print(f"| {angle:.0f}° | yardstick: plain, {YARDSTICK_SAMPLES:,} samples | | | | | {ref:.3g} | 1× |")
+        for est in ("rqmc", "union"):
+            (r,), ref = bracketed(p, [lambda: ExcludedVolume(estimator=est).run(p, seed=1, budget=budget)], 1)
+            print(f"| {angle:.0f}° | {est} | {TARGET:.2%} | {r.v_ex.rse:.4%} | {r.stats.samples:,} | "
+                  f"{r.stats.wall_s:.2f} | {fom(r):.3g} | {fom(r) / ref:.0f}× |", flush=True)
+        print(f"| {angle:.0f}° | plain (yardstick), {YARDSTICK_SAMPLES:,} samples | | | | "
+              f"{1 / (ref * TARGET**2):.0f} (extrapolated to {TARGET:.2%}) | {ref:.3g} | 1× |")
     print(f"\nload average at end: {os.getloadavg()[0]:.1f}")
-    for est in ("rqmc", "union", "plain"):
-        imp, compile_s = cold_compile(est)
-        print(f"cold compile, {est} estimator (empty numba cache, everything it calls): {compile_s:.1f} s "
-              f"(import {imp:.1f} s)")
+    imp, compile_s = cold_compile()
+    print(f"cold compile of the rqmc estimator (empty numba cache, with everything it calls): {compile_s:.1f} s "
+          f"(import {imp:.1f} s)")
     if args.points:
-        print("\nrqmc points per rotation P, standard staple, 2^20 points (R = 16), 3 seeds each:\n")
+        print("\nrqmc points per rotation P, standard staple, 2^20 points (R = 16), 3 seeds:\n")
         print("| P | rse | sd per point (rse √n) | wall [s] | FoM / yardstick |")
         print("|---|---|---|---|---|")
         p = staple()
-        for points in (1, 2, 4, 8, 16, 32, 64, 128):
-            ratios, rses, walls = [], [], []
-            for seed in (11, 12, 13):
-                r, ratio, _ = measured(p, "rqmc", Budget(samples=2**20), seed, rotation_points=points)
-                ratios.append(ratio)
-                rses.append(r.v_ex.rse)
-                walls.append(r.stats.wall_s)
-            rse = math.sqrt(np.mean(np.square(rses)))
-            print(f"| {points} | {rse:.2e} | {rse * math.sqrt(2**20):.3f} | {np.mean(walls):.3f} | "
-                  f"{np.mean(ratios):.0f}× |", flush=True)
+        for points in POINTS:
+            runs = [lambda s=s: ExcludedVolume(rotation_points=points).run(p, seed=s, budget=Budget(samples=2**20))
+                    for s in (11, 12, 13)]
+            results, ref = bracketed(p, runs, 11)
+            rse = math.sqrt(np.mean([r.v_ex.rse**2 for r in results]))
+            wall = np.mean([r.stats.wall_s for r in results])
+            print(f"| {points} | {rse:.2e} | {rse * math.sqrt(2**20):.3f} | {wall:.3f} | "
+                  f"{1 / (rse**2 * wall) / ref:.0f}× |", flush=True)
 
 
 if __name__ == "__main__":
