@@ -17,7 +17,9 @@ N_DESIGNS = 40
 SWEEP = {
     "particle": {"kind": "staple", "crown": 1.0, "leg": 0.5},
     "model": {"outputs": ["v_ex", "phi"]},
-    "sampling": {"samples": 200000, "seed": 11},
+    # the union estimator (a third of the default rqmc's speed per sample) keeps each design slow
+    # enough for the interrupts below to land mid-sweep
+    "sampling": {"samples": 200000, "seed": 11, "estimator": "union"},
     "sweep": {"grid": {"particle.angle": {"linspace": [20, 120, N_DESIGNS // 2]}, "particle.leg": [0.3, 0.5]},
               "skip": ["crossing_legs"]},
 }
@@ -113,7 +115,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_store(config_path, referen
 
 def test_ctrl_c_stops_cleanly_and_keeps_rows(tmp_path):
     # designs slow enough (about 0.2 s each) that the sweep is still running when Ctrl-C comes
-    slow = {**SWEEP, "sampling": {"samples": 600000, "seed": 11}}
+    slow = {**SWEEP, "sampling": {"samples": 600000, "seed": 11, "estimator": "union"}}
     config_path = tmp_path / "slow.yaml"
     config_path.write_text(yaml.safe_dump(slow))
     store = tmp_path / "interrupted.sqlite"

@@ -1,6 +1,6 @@
 r"""Excluded volume, packing density and excluded radius (paper Eqs. 1-4).
 
-Two estimators of the same orientation-averaged excluded volume:
+Three estimators of the same orientation-averaged excluded volume:
 
 ``plain`` (Eq. 1)
     Particle 2 is placed with a random orientation and its reference point
@@ -237,9 +237,7 @@ class ExcludedVolume:
         if estimator == "rqmc":
             return self._run_rqmc(s1, s2, rho, mode, bases, seed, budget, progress, observer, backend, radius)
         if estimator == "union":
-            mean_total = _mean_total(s1, s2, rho) if mode == ISOTROPIC else -1.0
-            if mode == FIXED:
-                mean_total = _fixed_total(s1, s2, rho, bases[0])
+            mean_total = _known_total(s1, s2, rho, mode, bases)
 
             def kernel(key, n):
                 return kv.union_samples(s1, s2, rho, key, n, mode, bases, mean_total)
@@ -278,10 +276,8 @@ class ExcludedVolume:
 
     def _run_rqmc(self, s1, s2, rho, mode, bases, seed, budget, progress, observer, backend, radius):
         """The ``rqmc`` estimator: R scrambles of the union kernel at P points per rotation."""
-        mean_total = _mean_total(s1, s2, rho) if mode == ISOTROPIC else -1.0
-        if mode == FIXED:
-            mean_total = _fixed_total(s1, s2, rho, bases[0])
-        net = rotation_net(self.rotation_points)
+        mean_total = _known_total(s1, s2, rho, mode, bases)
+        net = _rotation_net(self.rotation_points)
 
         def kernel(columns, shifts, start, count):
             return kq.union_scores(s1, s2, rho, columns, shifts, start, count, net, mode, bases, mean_total)
@@ -297,7 +293,7 @@ class ExcludedVolume:
                                     self.rotation_points)
 
 
-def rotation_net(points: int) -> np.ndarray:
+def _rotation_net(points: int) -> np.ndarray:
     """(P, 5) int64: the first P unscrambled Sobol points over a rotation's point dimensions."""
     return sobol.digit_block(sobol.generator_columns(kq.POINT_DIMS), np.zeros(kq.POINT_DIMS, dtype=np.int64), 0, points)
 
@@ -312,6 +308,15 @@ def _ball_points(u1, u2, u3, radius):
 
 def _lengths(segs):
     return np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1)
+
+
+def _known_total(s1, s2, rho, mode, bases) -> float:
+    """E[W], the control variate's mean: closed form for isotropic or fixed orientations, else -1."""
+    if mode == ISOTROPIC:
+        return _mean_total(s1, s2, rho)
+    if mode == FIXED:
+        return _fixed_total(s1, s2, rho, bases[0])
+    return -1.0
 
 
 def _mean_total(s1, s2, rho) -> float:

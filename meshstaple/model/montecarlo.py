@@ -269,37 +269,39 @@ def run_scrambles(
     stop = "samples"
     target_met = None
     per_row = None
-    while True:
-        n = min(reps.rows or FIRST_ROWS, cap - reps.rows)
-        if reps.rows and budget.target_rse is not None and math.isfinite(reps.rse):
-            # the points the target needs at the 1/n rate of Monte Carlo (quasi-Monte Carlo does no worse)
-            need = math.ceil(reps.rows * (1.05 * (reps.rse / budget.target_rse) ** 2 - 1.0))
-            n = min(n, max(need, reps.rows // 8, 1))
-        if n <= 0:
-            break
-        if budget.time_budget is not None and per_row is not None:
-            n = min(n, int((budget.time_budget - (time.perf_counter() - t0)) / per_row))
-            if n < 1:
+    try:
+        while True:
+            n = min(reps.rows or FIRST_ROWS, cap - reps.rows)
+            if reps.rows and budget.target_rse is not None and math.isfinite(reps.rse):
+                # the points the target needs at the 1/n rate of Monte Carlo (quasi-Monte Carlo does no worse)
+                need = math.ceil(reps.rows * (1.05 * (reps.rse / budget.target_rse) ** 2 - 1.0))
+                n = min(n, max(need, reps.rows // 8, 1))
+            if n <= 0:
+                break
+            if budget.time_budget is not None and per_row is not None:
+                n = min(n, int((budget.time_budget - (time.perf_counter() - t0)) / per_row))
+                if n < 1:
+                    stop = "time_budget"
+                    target_met = False if budget.target_rse is not None else None
+                    break
+            t_round = time.perf_counter()
+            reps.add(evaluate(reps.rows, n))
+            per_row = (time.perf_counter() - t_round) / n
+            current = reps.rse
+            if progress is not None:
+                progress(reps.n, current)
+            if observer is not None:
+                observer(reps, time.perf_counter() - t0)
+            if budget.target_rse is not None and current <= budget.target_rse:
+                stop, target_met = "target_rse", True
+                break
+            if budget.time_budget is not None and time.perf_counter() - t0 >= budget.time_budget:
                 stop = "time_budget"
                 target_met = False if budget.target_rse is not None else None
                 break
-        t_round = time.perf_counter()
-        reps.add(evaluate(reps.rows, n))
-        per_row = (time.perf_counter() - t_round) / n
-        current = reps.rse
-        if progress is not None:
-            progress(reps.n, current)
-        if observer is not None:
-            observer(reps, time.perf_counter() - t0)
-        if budget.target_rse is not None and current <= budget.target_rse:
-            stop, target_met = "target_rse", True
-            break
-        if budget.time_budget is not None and time.perf_counter() - t0 >= budget.time_budget:
-            stop = "time_budget"
-            target_met = False if budget.target_rse is not None else None
-            break
-    if pool is not None:
-        pool.shutdown()
+    finally:
+        if pool is not None:
+            pool.shutdown()
     if stop == "samples" and budget.target_rse is not None:
         target_met = False  # the sequences' 2^DIGITS points ran out first
     return reps, RunStats(reps.n, seed, time.perf_counter() - t0, stop, target_met)
