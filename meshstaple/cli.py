@@ -165,7 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     conv = with_config(sub.add_parser("convergence", help="error against run time report"))
     conv.add_argument("-o", "--output", help="figure file, e.g. report.png")
     conv.add_argument("--json", help="write the report as JSON to this file")
-    conv.add_argument("--estimators", nargs="+", default=["union", "plain"], choices=["union", "plain"])
+    conv.add_argument("--estimators", nargs="+", default=["rqmc", "union", "plain"],
+                      choices=["rqmc", "union", "plain"])
     conv.add_argument("--backends", nargs="+", default=["capsule"], choices=["capsule", "mesh"])
     conv.add_argument("--segments", nargs="+", type=int, default=[16, 32, 64],
                       help="mesh resolutions for the mesh backend")

@@ -25,9 +25,9 @@ def test_convergence_cli_writes_table_figure_and_json(tmp_path, capsys):
                  "--set", "sampling.chunk=4096", "--set", "sampling.samples=4096"])
     assert code == 0
     text = capsys.readouterr().out
-    assert "union/capsule" in text and "plain/capsule" in text
+    assert "rqmc/capsule" in text and "union/capsule" in text and "plain/capsule" in text
     data = json.loads(out_json.read_text())
-    assert {c["estimator"] for c in data["curves"]} == {"union", "plain"}
+    assert {c["estimator"] for c in data["curves"]} == {"rqmc", "union", "plain"}
     assert all(len(c["wall_s"]) >= 1 for c in data["curves"])
     assert out_png.stat().st_size > 10000
 

@@ -11,6 +11,9 @@ true agreement.
 """
 
 import math
+import os
+import subprocess
+import sys
 
 import numba
 import numpy as np
@@ -186,6 +189,17 @@ def test_same_seed_same_numbers_whatever_the_threads():
         numba.set_num_threads(threads)
     assert runs[0] == runs[1]
     assert ExcludedVolume(estimator="rqmc").run(p, seed=10, budget=budget).v_ex.value != runs[0].value
+
+
+def test_same_numbers_in_a_process_with_one_thread():
+    code = ("from meshstaple.model.excluded_volume import ExcludedVolume; from meshstaple.model.montecarlo import "
+            "Budget; from meshstaple.particle import staple; "
+            "e = ExcludedVolume().run(staple(angle=45), seed=9, budget=Budget(samples=50000)).v_ex; "
+            "print(repr(e.value), repr(e.stderr))")
+    out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "NUMBA_NUM_THREADS": "1"},
+                         capture_output=True, text=True, check=True).stdout.split()
+    here = ExcludedVolume().run(staple(angle=45), seed=9, budget=Budget(samples=50000)).v_ex
+    assert (float(out[0]), float(out[1])) == (here.value, here.stderr)
 
 
 def test_auto_picks_rqmc_for_round_backbones():

@@ -111,7 +111,7 @@ def exact_v_ex(particle: Particle, orientation: str) -> float | None:
 
 def convergence_report(
     config: Config,
-    estimators: list[str] = ("union", "plain"),
+    estimators: list[str] = ("rqmc", "union", "plain"),
     backends: list[str] = ("capsule",),
     segments: list[int] = (16, 32, 64),
     budget: float = 20.0,
@@ -121,7 +121,7 @@ def convergence_report(
     Parameters
     ----------
     config : Config
-    estimators : list of {"union", "plain"}
+    estimators : list of {"rqmc", "union", "plain"}
     backends : list of {"capsule", "mesh"}
     segments : list of int
         Mesh resolutions (mesh backend only).
@@ -137,7 +137,7 @@ def convergence_report(
         if backend == "capsule" and not particle.is_round:
             continue
         for est in estimators:
-            if est == "union" and backend != "capsule":
+            if est in ("rqmc", "union") and backend != "capsule":
                 continue
             for n in (segments if backend == "mesh" else [None]):
                 combos.append((est, backend, n))
