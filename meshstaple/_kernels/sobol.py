@@ -28,7 +28,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-DIGITS = 30
+DIGITS = 30  # at most 32 (the parity fold of scramble)
 # (primitive polynomial as bits, initial direction integers m_1..m_s); dimension 0 is van der Corput's
 _DIRECTIONS = ((1, ()), (3, (1,)), (7, (1, 3)), (11, (1, 3, 1)), (13, (1, 1, 1)), (19, (1, 1, 3, 3)),
                (25, (1, 3, 5, 13)), (37, (1, 1, 5, 5, 17)))
@@ -59,14 +59,19 @@ def generator_columns(dims: int) -> np.ndarray:
 def scramble(columns: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Linear matrix scramble and digital shift of generator columns.
 
-    Returns the scrambled columns (dims, DIGITS) int64 and the shift (dims,) int64.
+    Row i of L_d is a DIGITS-bit integer (bit DIGITS-1-i set, random bits to
+    its left: the earlier digits); digit i of L_d v is the parity of
+    ``row_i & v``. Returns the scrambled columns (dims, DIGITS) int64 and the
+    shift (dims,) int64.
     """
     dims = columns.shape[0]
-    digit = DIGITS - 1 - np.arange(DIGITS)  # bit position of digit i
-    bits = (columns[:, None, :] >> digit[None, :, None]) & 1  # (dims, digit i, column k)
-    lower = np.tril(rng.integers(0, 2, size=(dims, DIGITS, DIGITS)), -1) + np.eye(DIGITS, dtype=np.int64)
-    mixed = (lower @ bits) & 1
-    cols = (mixed << digit[None, :, None]).sum(axis=1).astype(np.int64)
+    place = np.int64(1) << (DIGITS - 1 - np.arange(DIGITS, dtype=np.int64))  # bit of digit i
+    earlier = rng.integers(0, 2**DIGITS, size=(dims, DIGITS), dtype=np.int64) & ~(2 * place - 1)
+    rows = earlier | place  # (dims, digit i)
+    parity = rows[:, :, None] & columns[:, None, :]  # (dims, digit i, column k)
+    for step in (16, 8, 4, 2, 1):  # fold the DIGITS <= 32 bits onto the lowest
+        parity ^= parity >> step
+    cols = ((parity & 1) * place[None, :, None]).sum(axis=1)
     shift = rng.integers(0, 2**DIGITS, size=dims, dtype=np.int64)
     return np.ascontiguousarray(cols), shift
 
