@@ -21,7 +21,7 @@ from meshstaple._kernels.overlap import near_chain, pairs_overlap, segment_spher
 from meshstaple._kernels.sampling import relative_rotation, uniform, unit_vector
 
 PLAIN_DIMS = 6
-UNION_DIMS = 9
+UNION_DIMS = 9  # uniforms per union sample: rotation 3, piece 1, in-piece 4, and one unused (kept: streams unchanged)
 
 
 @nb.njit(inline="always")
