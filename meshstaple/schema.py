@@ -191,6 +191,20 @@ class Count(Rule):
 
 
 @dataclass(frozen=True)
+class PowerOfTwo(Count):
+    """A whole number in [lo, hi] that is a power of two."""
+
+    def __call__(self, key: str, value: Any) -> int:
+        v = Count()(key, value)
+        if v & (v - 1) or not self.lo <= v <= self.hi:
+            raise InputError(key, f"must be a power of two from {self.lo} to {self.hi}, got {shown(value)}")
+        return v
+
+    def describe(self) -> str:
+        return f"power of two, {self.lo} to {self.hi}"
+
+
+@dataclass(frozen=True)
 class Choice(Rule):
     """One of a fixed set of words."""
 

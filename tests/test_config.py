@@ -16,49 +16,50 @@ from meshstaple.sweep.grid import expand
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# Config.hash() of these designs on the main branch before the declaration was rewritten (sweep stores are
-# keyed by it); "#designs" is the number of designs of a sweep config and the sha256 of their keys in order.
+# Config.hash() of these designs (sweep stores are keyed by it): unchanged by the rewrite of the declaration;
+# they change only when a key joins the declaration (the rqmc keys did, and auto now means rqmc). DESIGNS: the number of designs of each sweep config
+# and the sha256 of their keys in order.
 HASHES = {
-    "configs/barbed_staple.yaml": "751d8f948de4d5be",
-    "configs/custom_backbone.yaml": "47f386b56d168cbb",
-    "configs/hooked_staple.yaml": "6315cbf402529826",
-    "configs/paper/fig11_twist.yaml": "c12c48dbe3f2cadc",
-    "configs/paper/fig12_pancake.yaml": "6c7098511acf8797",
-    "configs/paper/fig13_design_map.yaml": "71d4604d11eaa2c0",
-    "configs/paper/fig3_5_theta.yaml": "c12c48dbe3f2cadc",
-    "configs/paper/fig7_leg.yaml": "c12c48dbe3f2cadc",
-    "configs/paper/fig9_thickness.yaml": "cafaa186717150aa",
-    "configs/square_thick_staple.yaml": "d443038e45fe767f",
-    "configs/standard_staple.yaml": "4c661ec48f02fc37",
-    "configs/star.yaml": "c91c5b808d7fc50c",
-    "configs/twisted_staple.yaml": "c4e223f26d69b76b",
+    "configs/barbed_staple.yaml": "a25b20d0a2bade21",
+    "configs/custom_backbone.yaml": "fc8993237af813c8",
+    "configs/hooked_staple.yaml": "60959dbf6e8487b9",
+    "configs/paper/fig11_twist.yaml": "a248f239d21e4402",
+    "configs/paper/fig12_pancake.yaml": "bdb02bed93588eb5",
+    "configs/paper/fig13_design_map.yaml": "2487684bdeda6090",
+    "configs/paper/fig3_5_theta.yaml": "a248f239d21e4402",
+    "configs/paper/fig7_leg.yaml": "a248f239d21e4402",
+    "configs/paper/fig9_thickness.yaml": "5f2826ec907894ca",
+    "configs/square_thick_staple.yaml": "74177f93a2ab6f3d",
+    "configs/standard_staple.yaml": "6f63bfebdef6253f",
+    "configs/star.yaml": "18576f145585deee",
+    "configs/twisted_staple.yaml": "e6b84525a05b6830",
 }
 DESIGNS = {
-    "configs/paper/fig11_twist.yaml": (38, "737d8cd6dadae466"),
-    "configs/paper/fig12_pancake.yaml": (38, "7ee659732817ef01"),
-    "configs/paper/fig13_design_map.yaml": (5750, "ce3edf7b0a6cd34a"),
-    "configs/paper/fig3_5_theta.yaml": (37, "87cb172b34a72389"),
-    "configs/paper/fig7_leg.yaml": (30, "ed42f86a3ea81fed"),
-    "configs/paper/fig9_thickness.yaml": (7, "5fe8d4b5ee36057a"),
+    "configs/paper/fig11_twist.yaml": (38, "886211757d5c9cbd"),
+    "configs/paper/fig12_pancake.yaml": (38, "15efe65d868b52b4"),
+    "configs/paper/fig13_design_map.yaml": (5750, "206bec1bf961b0a6"),
+    "configs/paper/fig3_5_theta.yaml": (37, "0f6e86af1b1b9ce0"),
+    "configs/paper/fig7_leg.yaml": (30, "da561d6f47904e40"),
+    "configs/paper/fig9_thickness.yaml": (7, "ad60ca32f2a803b3"),
 }
 RAW_HASHES = [
-    ({"particle": {"angle": 60}}, "70ab984b6bf2af69"),
-    ({"sampling": {"samples": 100000.0}}, "914a3750461e39d6"),
-    ({"particle": {"cross_section": {"rectangle": [0.03, 0.05]}}}, "20de879fe4727b57"),
-    ({"particle": {"kind": "zshape", "cross_section": "square", "twist": 30}}, "e820a7a74e16693b"),
-    ({"particle": {"kind": "star", "arms": 6, "layout": "spatial", "arm": 0.7}}, "e17e0f7b6e5af245"),
-    ({"particle": {"kind": "sphere", "diameter": 1}}, "16ed8179c47c03cb"),
-    ({"particle": {"kind": "barbed_staple", "barb_position": 0.5, "catch_net": "legs"}}, "54d0f76430a4f9d4"),
+    ({"particle": {"angle": 60}}, "e60afce01c4985ad"),
+    ({"sampling": {"samples": 100000.0}}, "47c4d8172ad6a2ad"),
+    ({"particle": {"cross_section": {"rectangle": [0.03, 0.05]}}}, "c135aed23f84c278"),
+    ({"particle": {"kind": "zshape", "cross_section": "square", "twist": 30}}, "e6ae49071750ab6b"),
+    ({"particle": {"kind": "star", "arms": 6, "layout": "spatial", "arm": 0.7}}, "bf187bd0587cf2be"),
+    ({"particle": {"kind": "sphere", "diameter": 1}}, "6066c1896c3f69b1"),
+    ({"particle": {"kind": "barbed_staple", "barb_position": 0.5, "catch_net": "legs"}}, "a3f8b67a856fbf6a"),
     ({"particle": {"kind": "backbone", "nodes": [[0, 0, 0], [1, 0, 0], [1, 1, 0]], "edges": [[0, 1], [1, 2]],
-                   "nets": [[0, 1, 2]]}}, "b83d7b5bc3d03395"),
+                   "nets": [[0, 1, 2]]}}, "c9a8d4162b3acadd"),
     ({"particle": {"kind": "mesh", "file": "part.stl", "nets": [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]}},
-     "82226f4d30372a25"),
+     "ab2ede33cfe47c1d"),
     ({"model": {"orientation": "pancake", "pancake_rule": "minimum", "outputs": "phi", "sampling_radius": 2,
                 "placement_centre": "box", "bounce": "reflection_cone", "bounce_cone": 30, "trap": "corner"}},
-     "448a562165c46aa8"),
+     "f871b29c8c954e05"),
     ({"sampling": {"seed": 0, "backend": "mesh", "estimator": "plain", "target_rse": 0.01, "time_budget": 10,
-                   "directions": 4, "segments": 16, "chunk": 1024, "tbt_chunk": 512}}, "326b632e0cc7b777"),
-    ({"particle": {"reference_length": 2}}, "fb5830239551cee5"),
+                   "directions": 4, "segments": 16, "chunk": 1024, "tbt_chunk": 512}}, "18a39e750fc9590e"),
+    ({"particle": {"reference_length": 2}}, "8836d242368cecf1"),
 ]
 
 

@@ -16,7 +16,7 @@ from meshstaple.config.reader import parse_yaml
 from meshstaple.errors import InputError
 from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.spec import CrossSectionRule, Edges, Nets, Points
-from meshstaple.schema import Angle, Choice, Choices, Count, FilePath, Fraction, Length, Maybe, Real
+from meshstaple.schema import Angle, Choice, Choices, Count, FilePath, Fraction, Length, Maybe, PowerOfTwo, Real
 
 SETTINGS = settings(max_examples=120, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -33,6 +33,8 @@ def value_of(rule):
         lo = max(rule.lo, -720.0) if math.isfinite(rule.lo) else -720.0
         hi = min(rule.hi, 720.0)
         return st.floats(lo, hi, exclude_min=rule.open_lo, exclude_max=rule.open_hi or hi < rule.hi)
+    if isinstance(rule, PowerOfTwo):
+        return st.sampled_from([2**k for k in range(64) if rule.lo <= 2**k <= rule.hi])
     if isinstance(rule, Count):
         return st.integers(rule.lo, min(rule.hi, rule.lo + 64))
     if isinstance(rule, Choice):

@@ -34,7 +34,8 @@ def register(sub) -> None:
     p = with_config(sub.add_parser("convergence", help="error against run time report"))
     p.add_argument("-o", "--output", help="figure file, e.g. report.png")
     p.add_argument("--json", help="write the report as JSON to this file")
-    p.add_argument("--estimators", nargs="+", default=["union", "plain"], choices=["union", "plain"])
+    p.add_argument("--estimators", nargs="+", default=["rqmc", "union", "plain"],
+                   choices=["rqmc", "union", "plain"])
     p.add_argument("--backends", nargs="+", default=["capsule"], choices=["capsule", "mesh"])
     p.add_argument("--segments", nargs="+", type=int, default=[16, 32, 64], help="mesh resolutions for the mesh backend")
     p.add_argument("--budget", type=float, default=20.0, help="seconds per estimator/backend curve")

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from meshstaple.model.outputs import OUTPUTS
-from meshstaple.schema import MAX_SEED, SEGMENTS, Angle, Choice, Choices, Count, Length, Maybe, Real, Section, key
+from meshstaple.schema import MAX_SEED, SEGMENTS, Angle, Choice, Choices, Count, Length, Maybe, PowerOfTwo, Real, Section, key
 
 __all__ = ["ModelSpec", "SamplingSpec", "MAX_SAMPLES", "MAX_CHUNK", "MAX_DIRECTIONS"]
 
@@ -56,8 +56,11 @@ class SamplingSpec(Section):
                     "randomness", stream=True)
     backend: str = key("auto", Choice(("auto", "capsule", "mesh")),
                        "geometry engine; auto is capsule for round sections, mesh otherwise")
-    estimator: str = key("auto", Choice(("auto", "union", "plain")),
-                         "V_ex estimator; auto is union on the capsule engine, plain otherwise")
+    estimator: str = key("auto", Choice(("auto", "rqmc", "union", "plain")),
+                         "V_ex estimator; auto is rqmc on the capsule engine, plain otherwise")
+    scrambles: int = key(16, Count(16, 4096, "independent scrambles of the rqmc estimator"),
+                         "R, the rqmc estimator's independent scrambles (its error bar)", stream=True)
+    rotation_points: int = key(16, PowerOfTwo(1, 1024), "P, rqmc points per rotation", stream=True)
     target_rse: float | None = key(None, Maybe(Real(1e-9, 1.0)),
                                    "stop once every estimate has this relative standard error")
     time_budget: float | None = key(None, Maybe(Real(0.0, 1e9, open_lo=True, unit="s")),
