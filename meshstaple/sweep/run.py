@@ -40,7 +40,7 @@ from meshstaple.errors import InputError
 from meshstaple.sweep.grid import Grid, expand
 from meshstaple.sweep.store import Store, design_row
 
-__all__ = ["SweepReport", "run_sweep", "run_design", "default_store", "plan_sweep"]
+__all__ = ["SweepReport", "run_sweep", "run_design", "default_store", "plan_sweep", "make_executor", "results"]
 
 WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
@@ -114,14 +114,26 @@ def _init_worker() -> None:
 
 
 # -- executors ------------------------------------------------------------------
+#
+# Every executor offers submit(config, key) -> future (key: unique among the
+# futures in flight), wait(futures) -> the finished ones (at least one) and
+# close(abort); ``window`` is how many designs to keep queued. The sweep and
+# the optimizer drive them alike.
 
 
 class _Serial:
     name = "in-process"
+    window = 1
 
-    def results(self, designs):
-        for d in designs:
-            yield d, run_design(d.config, one_thread=False)
+    def submit(self, config: Config, key: str):
+        from concurrent.futures import Future
+
+        fut = Future()
+        fut.set_result(run_design(config, one_thread=False))
+        return fut
+
+    def wait(self, futures):
+        return set(futures)
 
     def close(self, abort: bool) -> None:
         pass
@@ -133,27 +145,22 @@ class _Processes:
         from concurrent.futures import ProcessPoolExecutor
 
         self.name = f"{workers} local processes"
-        self.workers = workers
-        self._pending = {}
+        self.window = 2 * workers
+        self._pending = set()
         self._executor = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_init_worker)
 
-    def results(self, designs):
+    def submit(self, config: Config, key: str):
+        fut = self._executor.submit(run_design, config)
+        self._pending.add(fut)
+        return fut
+
+    def wait(self, futures):
         from concurrent.futures import FIRST_COMPLETED, wait
 
-        todo = iter(designs)
-        window = 2 * self.workers
-        while True:
-            while len(self._pending) < window:
-                d = next(todo, None)
-                if d is None:
-                    break
-                self._pending[self._executor.submit(run_design, d.config)] = d
-            if not self._pending:
-                return
-            done, _ = wait(self._pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield self._pending.pop(fut), fut.result()
+        done, _ = wait(futures, return_when=FIRST_COMPLETED)
+        self._pending -= done
+        return done
 
     def close(self, abort: bool) -> None:
         if abort:
@@ -189,17 +196,18 @@ class _Dask:
                                         dashboard_address=None, **extra)
             self.client = Client(self.cluster)
             self.name = f"Dask LocalCluster of {n_local} workers"
+        threads = sum(w.get("nthreads", 1) for w in self.client.scheduler_info().get("workers", {}).values())
+        self.window = max(64, 4 * threads)
 
-    def results(self, designs):
-        from dask.distributed import as_completed
+    def submit(self, config: Config, key: str):
+        fut = self.client.submit(run_design, config, key=f"meshstaple-design-{key}")
+        self._futures.append(fut)
+        return fut
 
-        by_future = {}
-        for d in designs:
-            fut = self.client.submit(run_design, d.config, key=f"meshstaple-design-{d.key}")
-            by_future[fut] = d
-        self._futures = list(by_future)
-        for fut in as_completed(self._futures):
-            yield by_future[fut], fut.result()
+    def wait(self, futures):
+        from dask.distributed import wait
+
+        return wait(list(futures), return_when="FIRST_COMPLETED").done
 
     def close(self, abort: bool) -> None:
         if abort and self._futures:
@@ -207,6 +215,23 @@ class _Dask:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+
+def results(pool, designs):
+    """Run designs on an executor: yields (design, outcome) as they finish,
+    keeping at most ``pool.window`` designs queued."""
+    todo = iter(designs)
+    pending = {}
+    while True:
+        while len(pending) < pool.window:
+            d = next(todo, None)
+            if d is None:
+                break
+            pending[pool.submit(d.config, d.key)] = d
+        if not pending:
+            return
+        for fut in pool.wait(pending):
+            yield pending.pop(fut), fut.result()
 
 
 # -- the sweep ----------------------------------------------------------------
@@ -280,7 +305,17 @@ def plan_sweep(config: Config, store: str | Path | None = None) -> SweepReport:
     return SweepReport(path, grid, already=already)
 
 
-def _executor(workers, scheduler, dask_local, dask_processes, todo: int):
+def make_executor(workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
+                  dask_processes: bool = True, todo: int = 1):
+    """The executor the flags ask for: in-process, local processes or Dask.
+
+    ``todo`` caps the local processes (and 0 means nothing runs: in-process).
+
+    Raises
+    ------
+    InputError
+        Conflicting or out-of-range flags (named ``--workers``, ``--dask-local``).
+    """
     dask = scheduler is not None or dask_local is not None
     if dask and workers is not None:
         raise InputError("--workers", "applies to local processes; with Dask size the cluster instead")
@@ -354,7 +389,7 @@ def run_sweep(
                 "grid": {k: list(v) for k, v in report.grid.axes}, "skip": list(config.sweep.skip)}},
                 default=list),
         )
-        pool = _executor(workers, scheduler, dask_local, dask_processes, len(todo))
+        pool = make_executor(workers, scheduler, dask_local, dask_processes, len(todo))
         report.executor = pool.name
         if log is not None:
             log(report.plan())
@@ -363,7 +398,7 @@ def run_sweep(
                    smoothing=0.05)
         abort = True
         try:
-            for design, outcome in pool.results(todo):
+            for design, outcome in results(pool, todo):
                 values = dict(design.values)
                 if "rejected" in outcome:
                     report.rejected.append((values, outcome["rejected"]))
