@@ -172,9 +172,11 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument("--budget", type=float, default=20.0, help="seconds per estimator/backend curve")
     conv.set_defaults(func=_cmd_convergence)
 
+    from meshstaple.optimize.commands import register as register_optimize
     from meshstaple.sweep.commands import register
 
     register(sub, with_config)
+    register_optimize(sub, with_config)
     return parser
 
 

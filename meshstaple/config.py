@@ -13,7 +13,7 @@ import difflib
 import hashlib
 import json
 import math
-from dataclasses import dataclass, field, asdict
+from dataclasses import dataclass, field, asdict, replace
 from pathlib import Path
 from typing import Any
 
@@ -286,6 +286,7 @@ class Config:
     sweep: SweepSpec | None = None
     name: str = "config"
     base_dir: str = "."
+    optimize: Any = None  # meshstaple.optimize.spec.OptimizeSpec
 
     def to_dict(self) -> dict:
         """Plain dict of the design (particle, model, sampling), for storage and hashing."""
@@ -400,9 +401,9 @@ def parse_config(raw: Any, name: str = "config", base_dir: str = ".") -> Config:
     if not isinstance(raw, dict):
         raise InputError(name, f"expected a mapping with sections particle, model, sampling; got {type(raw).__name__}")
     for key in raw:
-        if key not in (*_SECTIONS, "sweep"):
-            hint = difflib.get_close_matches(str(key), [*_SECTIONS, "sweep"], n=1)
-            extra = f"; did you mean {hint[0]}?" if hint else "; sections are particle, model, sampling, sweep"
+        if key not in (*_SECTIONS, "sweep", "optimize"):
+            hint = difflib.get_close_matches(str(key), [*_SECTIONS, "sweep", "optimize"], n=1)
+            extra = f"; did you mean {hint[0]}?" if hint else "; sections are particle, model, sampling, sweep, optimize"
             raise InputError(str(key), f"unknown section{extra}")
     particle = _check_section("particle", raw.get("particle"), _PARTICLE)
     model = _check_section("model", raw.get("model"), _MODEL)
@@ -414,7 +415,12 @@ def parse_config(raw: Any, name: str = "config", base_dir: str = ".") -> Config:
     if particle["kind"] == "mesh" and "file" not in particle:
         raise InputError("particle.file", "required for kind mesh")
     sweep = _check_sweep(raw["sweep"]) if raw.get("sweep") is not None else None
-    return Config(ParticleSpec(**particle), ModelSpec(**model), SamplingSpec(**sampling), sweep, name, base_dir)
+    config = Config(ParticleSpec(**particle), ModelSpec(**model), SamplingSpec(**sampling), sweep, name, base_dir)
+    if raw.get("optimize") is not None:
+        from meshstaple.optimize.spec import parse_optimize
+
+        config = replace(config, optimize=parse_optimize(raw["optimize"], config))
+    return config
 
 
 def _set_dotted(raw: dict, key: str, value: Any) -> None:

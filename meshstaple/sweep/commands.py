@@ -6,7 +6,8 @@
 ``meshstaple results STORE [--csv FILE] [--optimum [OUTPUT]]``
     Summarise a store, export its rows, locate a map's optimum.
 ``meshstaple plot STORE [STORE ...] -o DIR``
-    The paper's figures from sweep stores.
+    The paper's figures from sweep stores; an optimization's figures from
+    an Optuna store (:mod:`meshstaple.plots.optimize`).
 """
 
 from __future__ import annotations
@@ -67,9 +68,14 @@ def _cmd_results(args) -> int:
 
 
 def _cmd_plot(args) -> int:
+    from meshstaple.optimize.study import is_optuna_store
+    from meshstaple.plots.optimize import plot_store
     from meshstaple.plots.paper import plot_stores
 
-    written = plot_stores(args.stores, args.output)
+    studies = [s for s in args.stores if is_optuna_store(s)]
+    written = plot_stores([s for s in args.stores if s not in studies], args.output)
+    for store in studies:
+        written += plot_store(store, args.output)
     for path in written:
         print(f"wrote {path}")
     if not written:
@@ -98,6 +104,7 @@ def register(sub, with_config) -> None:
     results.set_defaults(func=_cmd_results)
 
     plot = sub.add_parser("plot", help="draw the paper's figures from sweep stores")
-    plot.add_argument("stores", nargs="+", metavar="STORE", help="SQLite stores written by meshstaple sweep")
+    plot.add_argument("stores", nargs="+", metavar="STORE",
+                      help="SQLite stores written by meshstaple sweep or meshstaple optimize")
     plot.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the figures")
     plot.set_defaults(func=_cmd_plot)

@@ -117,12 +117,14 @@ def _init_worker() -> None:
 #
 # Every executor offers submit(config, key) -> future (key: unique among the
 # futures in flight), wait(futures) -> the finished ones (at least one) and
-# close(abort); ``window`` is how many designs to keep queued. The sweep and
+# close(abort); ``workers`` is how many designs run at once, ``window`` how
+# many to keep queued. The sweep and
 # the optimizer drive them alike.
 
 
 class _Serial:
     name = "in-process"
+    workers = 1
     window = 1
 
     def submit(self, config: Config, key: str):
@@ -145,6 +147,7 @@ class _Processes:
         from concurrent.futures import ProcessPoolExecutor
 
         self.name = f"{workers} local processes"
+        self.workers = workers
         self.window = 2 * workers
         self._pending = set()
         self._executor = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
@@ -196,8 +199,9 @@ class _Dask:
                                         dashboard_address=None, **extra)
             self.client = Client(self.cluster)
             self.name = f"Dask LocalCluster of {n_local} workers"
-        threads = sum(w.get("nthreads", 1) for w in self.client.scheduler_info().get("workers", {}).values())
-        self.window = max(64, 4 * threads)
+        self.workers = max(1, sum(w.get("nthreads", 1)
+                                  for w in self.client.scheduler_info().get("workers", {}).values()))
+        self.window = max(64, 4 * self.workers)
 
     def submit(self, config: Config, key: str):
         fut = self.client.submit(run_design, config, key=f"meshstaple-design-{key}")
