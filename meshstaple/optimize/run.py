@@ -59,6 +59,7 @@ __all__ = ["OptimizeReport", "run_optimize", "default_output"]
 
 MAX_INFEASIBLE_STREAK = 500
 ORPHAN_AGE_S = 60.0
+STAGED = "meshstaple.staged:"
 
 
 def default_output(config: Config) -> Path:
@@ -333,30 +334,39 @@ class _Refiner:
         self.stored = {r.design: r for r in records(study, space.spec.keys)}
 
     def evaluate(self, plan: list) -> list:
+        """Run a round's designs; each result is kept as it arrives (``meshstaple.staged:<design>``)
+        and added as a trial in plan order once the round is done, so that the trials do not depend
+        on the order the workers finish in, and a killed round keeps its finished runs."""
         import optuna
 
         designs = [self.space.design(values, samples) for values, samples in plan]
+        staged = {k[len(STAGED):]: v for k, v in self.study.user_attrs.items() if k.startswith(STAGED)}
         futures = {}
         for (values, _), d in zip(plan, designs):
-            if d.key not in self.stored:
-                futures[self.pool.submit(d.config, f"{d.key}-refine")] = (values, d)
+            if d.key not in self.stored and d.key not in staged:
+                futures[self.pool.submit(d.config, f"{d.key}-refine")] = d
         self.log(f"refine: {len(plan)} candidates at {', '.join(str(n) for _, n in plan)} samples per stage "
                  f"({len(futures)} to run, the others are in the store)")
         while futures:
             for fut in self.pool.wait(list(futures)):
-                values, d = futures.pop(fut)
+                d = futures.pop(fut)
                 outcome = fut.result()
                 if "results" not in outcome:
                     raise InputError("optimize.refine", f"a candidate failed to run again: "
                                      f"{outcome.get('rejected') or outcome.get('error', '').strip().splitlines()[-1]}")
-                res = _result(d, outcome, self.space.spec.objective)
-                meta = {"stage": "refine", "driver": driver_id(), "design": d.key}
-                state = optuna.trial.TrialState.COMPLETE if res["value"] is not None else optuna.trial.TrialState.FAIL
-                self.study.add_trial(optuna.trial.create_trial(
-                    state=state, value=res["value"], params=dict(values), distributions=self.dists,
-                    user_attrs={"meshstaple": meta, "result": res}))
+                staged[d.key] = _result(d, outcome, self.space.spec.objective)
+                self.study.set_user_attr(STAGED + d.key, staged[d.key])
                 self.report.ran += 1
-                self.report.trial_core_s += res["wall_s"]
+                self.report.trial_core_s += staged[d.key]["wall_s"]
+        for (values, _), d in zip(plan, designs):
+            if d.key in self.stored:
+                continue
+            res = staged[d.key]
+            meta = {"stage": "refine", "driver": driver_id(), "design": d.key}
+            state = optuna.trial.TrialState.COMPLETE if res["value"] is not None else optuna.trial.TrialState.FAIL
+            self.study.add_trial(optuna.trial.create_trial(
+                state=state, value=res["value"], params=dict(values), distributions=self.dists,
+                user_attrs={"meshstaple": meta, "result": res}))
         self.stored = {r.design: r for r in records(self.study, self.space.spec.keys)}
         return [self.stored[d.key] for d in designs]
 

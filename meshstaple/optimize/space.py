@@ -86,8 +86,8 @@ class Space:
         for key, value in values.items():
             section, _, leaf = key.partition(".")
             sections[section][leaf] = value
-        plain = replace(self.config, particle=replace(self.config.particle, **sections["particle"]),
-                        model=replace(self.config.model, **sections["model"]))
+        changed = {name: replace(getattr(self.config, name), **body) for name, body in sections.items() if body}
+        plain = replace(self.config, **changed)
         return next((name for name in self.spec.constraints if FILTERS[name](plain)), None)
 
     def design(self, values: dict, samples: int | None = None) -> Design | Infeasible:

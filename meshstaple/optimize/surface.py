@@ -50,8 +50,8 @@ __all__ = ["SurfaceFit", "local_fit"]
 
 MIN_WINDOW = 30
 MAX_STEPS = 12
-BALL_POINTS = 2048
-ZOOM_POINTS = 512
+BALL_POINTS = 2**9
+ZOOM_POINTS = 2**7
 
 
 @dataclass(frozen=True)
@@ -147,10 +147,11 @@ class _Fit:
 
 
 def _ball(c: np.ndarray, radius: float, n: int, seed: int) -> np.ndarray:
+    """n (a power of 2) scrambled-Sobol points uniform in the ball about c, clipped to the unit cube."""
     from scipy.stats import norm, qmc
 
     d = len(c)
-    q = qmc.Sobol(d + 1, scramble=True, seed=seed).random(n)
+    q = qmc.Sobol(d + 1, scramble=True, seed=seed).random_base2(int(math.log2(n)))
     z = norm.ppf(np.clip(q[:, :d], 1e-12, 1 - 1e-12))
     z /= np.linalg.norm(z, axis=1, keepdims=True)
     r = radius * q[:, d] ** (1.0 / d)

@@ -1,0 +1,239 @@
+"""meshstaple optimize end to end: a trial equals meshstaple run, same trials with 1 or 2 workers,
+resume after SIGKILL, the written design, the figures, the samplers."""
+
+import json
+import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from meshstaple.cli import main
+from meshstaple.config import load_config, parse_config
+from meshstaple.model.pipeline import run_config
+from meshstaple.optimize.run import run_optimize
+from meshstaple.optimize.space import Space
+from meshstaple.optimize.study import load_problem, records
+from meshstaple.sweep.grid import crossing_legs
+
+CONFIG = {
+    "particle": {"kind": "staple", "crown": 1.0, "diameter": 0.035},
+    "model": {"outputs": ["v_ex", "phi", "p_v", "p_e", "p_et", "p_t", "phi_t"]},
+    "sampling": {"samples": 3000, "seed": 5},
+    "optimize": {"objective": "phi_t", "space": {"particle.angle": [30, 110], "particle.leg": [0.2, 1.2]},
+                 "constraints": ["crossing_legs"], "trials": 24, "batch": 4, "startup": 8,
+                 "refine": {"candidates": 2, "target_rse": 0.03, "rounds": 2}},
+}
+
+
+def write_config(folder, raw, name="opt"):
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def trial_table(store):
+    """(number, state, params, value, stderr) of every trial, in order."""
+    study, _ = load_problem(store)
+    return [(t.number, t.state.name, dict(t.params), t.value, t.user_attrs.get("result", {}).get("stderr"))
+            for t in study.get_trials(deepcopy=False)]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted run, in this process."""
+    folder = tmp_path_factory.mktemp("ref")
+    path = write_config(folder, CONFIG)
+    report = run_optimize(load_config(path), folder / "ref.optuna.sqlite", folder / "out", workers=1, progress=False)
+    return path, report
+
+
+def test_reference_run(reference):
+    _, report = reference
+    assert report.explored == 24 and report.ran >= 24 and report.failed == 0
+    assert report.explore_stop == "trials"
+    assert report.race.rounds and report.race.stop in ("separated", "rounds", "max_samples")
+    w = report.race.winner
+    assert w.stage == "refine" and w.samples > CONFIG["sampling"]["samples"]
+    assert "optimum: phi_t = " in report.describe()
+
+
+def test_a_trial_equals_meshstaple_run_of_its_design(reference):
+    _, report = reference
+    study, _ = load_problem(report.store)
+    recs = records(study, ("particle.angle", "particle.leg"))
+    for rec in (next(r for r in recs if r.stage == "explore"), next(r for r in recs if r.stage == "refine")):
+        again = run_config(parse_config(rec.config))
+        assert again.seed == rec.seed
+        for name, (value, stderr, n) in rec.results.items():
+            est = again.results[name]
+            assert (est.value, est.stderr, est.n_samples) == (value, stderr, n), name
+
+
+def test_the_seed_comes_from_the_design(reference):
+    path, report = reference
+    space = Space(load_config(path))
+    study, _ = load_problem(report.store)
+    rec = records(study, space.spec.keys)[3]
+    design = space.design(rec.values)
+    assert design.seed == rec.seed and design.key == rec.design
+    # the sweep's policy: the same design in a sweep grid gets the same seed
+    from meshstaple.sweep.grid import design_config, design_seed
+    assert design_seed(5, design_config(space.config, rec.values)) == rec.seed
+
+
+def test_best_design_runs_and_exports(reference, tmp_path):
+    _, report = reference
+    out = report.store.parent / "out"
+    best = out / "opt-best.yaml"
+    assert best.is_file() and (out / "opt-best.stl").stat().st_size > 0
+    js = tmp_path / "best.json"
+    assert main(["run", str(best), "--json", str(js)]) == 0
+    ran = json.loads(js.read_text())["results"]
+    w = report.race.winner
+    for name, (value, stderr, n) in w.results.items():
+        assert (ran[name]["value"], ran[name]["stderr"], ran[name]["n_samples"]) == (value, stderr, n)
+    assert main(["export", str(best), "-o", str(tmp_path / "best.3mf"), "--scale", "12.7"]) == 0
+    rows = (out / "opt-trials.csv").read_text().strip().splitlines()
+    study, _ = load_problem(report.store)
+    assert len(rows) == 1 + len(study.trials)
+    assert rows[0].startswith("number,state,stage,infeasible,particle.angle,particle.leg,phi_t,phi_t_stderr")
+    optimum = json.loads((out / "opt-optimum.json").read_text())
+    assert optimum["winner"]["value"] == w.value and optimum["refinement"]["stop"] == report.race.stop
+    for fig in ("history", "parallel", "slices", "map"):
+        assert (out / f"opt-{fig}.png").stat().st_size > 10000
+
+
+def test_constraints_apply_before_evaluation(reference):
+    path, report = reference
+    study, _ = load_problem(report.store)
+    space = Space(load_config(path))
+    pruned = [t for t in study.trials if t.state.name == "PRUNED"]
+    assert pruned and sum(report.infeasible.values()) == len(pruned)
+    for t in study.trials:
+        legs_cross = crossing_legs(parse_config({"particle": {"angle": t.params["particle.angle"],
+                                                              "leg": t.params["particle.leg"]}}))
+        assert legs_cross == (t.state.name == "PRUNED")
+        assert ("result" in t.user_attrs) == (not legs_cross)
+        assert t.constraints == ({"crossing_legs": 1.0} if legs_cross else {})
+    assert space.spec.constraints == ("crossing_legs",)
+
+
+def test_rerun_resumes_with_nothing_to_do(reference):
+    path, report = reference
+    again = run_optimize(load_config(path), report.store, report.store.parent / "again", workers=1, progress=False)
+    assert again.ran == 0 and again.explored == 24
+    assert again.race.winner == report.race.winner
+    assert again.fit == report.fit
+
+
+def test_same_trials_with_two_workers(reference, tmp_path):
+    """Local processes and a Dask cluster ask the same trials and get the same numbers."""
+    path, report = reference
+    two = run_optimize(load_config(path), tmp_path / "two.optuna.sqlite", tmp_path / "two", workers=2,
+                       progress=False, write=False)
+    assert two.executor == "2 local processes"
+    assert trial_table(two.store) == trial_table(report.store)
+    assert two.race.winner.value == report.race.winner.value
+    dask = run_optimize(load_config(path), tmp_path / "dask.optuna.sqlite", tmp_path / "dask", dask_local=2,
+                        dask_processes=False, progress=False, write=False)
+    assert trial_table(dask.store) == trial_table(report.store)
+
+
+def test_store_of_another_search_is_refused(reference, tmp_path, capsys):
+    path, report = reference
+    other = dict(CONFIG, optimize={**CONFIG["optimize"], "objective": "p_t"})
+    code = main(["optimize", str(write_config(tmp_path, other)), "--store", str(report.store)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("meshstaple: error: --store:") and "objective" in err
+
+
+def test_plot_recognises_an_optuna_store(reference, tmp_path, capsys):
+    _, report = reference
+    assert main(["plot", str(report.store), "-o", str(tmp_path / "figs")]) == 0
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == [
+        "opt-history.png", "opt-map.png", "opt-parallel.png", "opt-slices.png"]
+
+
+def count_complete(store):
+    if not store.exists():
+        return 0
+    try:
+        db = sqlite3.connect(f"file:{store}?mode=ro", uri=True, timeout=5)
+        try:
+            return db.execute("SELECT COUNT(*) FROM trials WHERE state = 'COMPLETE'").fetchone()[0]
+        finally:
+            db.close()
+    except sqlite3.DatabaseError:
+        return 0
+
+
+def test_resume_after_sigkill_keeps_every_finished_trial(tmp_path):
+    raw = dict(CONFIG, sampling={"samples": 20000, "seed": 8},
+               optimize={**CONFIG["optimize"], "trials": 30, "refine": {"rounds": 0}})
+    path = write_config(tmp_path, raw, "kill")
+    store = tmp_path / "kill.optuna.sqlite"
+    cmd = [sys.executable, "-m", "meshstaple.cli", "optimize", str(path), "--store", str(store),
+           "-o", str(tmp_path / "out"), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    t0 = time.monotonic()
+    while count_complete(store) < 8:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - t0 < 120, "no trial finished"
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = [t for t in trial_table(store) if t[1] == "COMPLETE"]
+    assert 8 <= len(before) < 30
+    assert any(t[1] == "RUNNING" for t in trial_table(store)), "the kill should land mid-batch"
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "unfinished trials asked again" in done.stdout
+    after = trial_table(store)
+    assert [t for t in after if t[0] in {b[0] for b in before}] == before
+    assert not [t for t in after if t[1] == "RUNNING"]
+    study, _ = load_problem(store)
+    explored = [t for t in study.trials if t.user_attrs.get("meshstaple", {}).get("stage") == "explore"
+                and "result" in t.user_attrs]
+    assert len(explored) == 30
+    # the points left running by the kill were asked again: each failed trial's point has a finished twin
+    finished = {tuple(sorted(t[2].items())) for t in after if t[1] == "COMPLETE"}
+    assert all(tuple(sorted(t[2].items())) in finished for t in after if t[1] == "FAIL")
+
+
+SAMPLER_CASE = {
+    "particle": {"kind": "staple", "crown": 1.0, "diameter": 0.035},
+    "model": {"outputs": ["v_ex", "phi", "p_v", "phi_t"]},
+    "sampling": {"samples": 2000, "seed": 2},
+    "optimize": {"objective": "v_ex", "direction": "minimize", "trials": 12, "batch": 3, "startup": 4,
+                 "space": {"particle.angle": [30, 120], "particle.leg": [0.2, 0.8], "particle.twist": [0, 90]},
+                 "refine": {"rounds": 1, "candidates": 2, "target_rse": 0.005}},
+}
+
+
+@pytest.mark.parametrize("sampler", ["tpe", "cmaes", "random", "gp"])
+def test_samplers_minimize(tmp_path, sampler, capsys):
+    raw = dict(SAMPLER_CASE, optimize={**SAMPLER_CASE["optimize"], "sampler": sampler})
+    path = write_config(tmp_path, raw)
+    if sampler == "gp":
+        try:
+            import torch  # noqa: F401
+        except ImportError:
+            assert main(["optimize", str(path), "--store", str(tmp_path / "s.sqlite"), "--workers", "1"]) == 2
+            assert "optimize.sampler: gp needs PyTorch: pip install 'meshstaple[gp]'" in capsys.readouterr().err
+            return
+    report = run_optimize(load_config(path), tmp_path / "s.optuna.sqlite", tmp_path / "out", workers=1,
+                          progress=False, write=False)
+    assert report.explored == 12
+    study, _ = load_problem(report.store)
+    explored = records(study, report.config.optimize.keys)
+    # an objective of the V_ex stage: the outputs of that stage only, no throw-bounce-tangle run
+    assert all(set(r.results) == {"v_ex", "phi"} for r in explored)
+    # minimizing: the winner is at or below every exploration trial within the noise
+    w = report.race.winner
+    assert all(w.value <= r.value + 3 * math.hypot(w.stderr, r.stderr) for r in explored)
