@@ -118,3 +118,19 @@ def test_config_without_section_exits_2(tmp_path, capsys):
     path.write_text(yaml.safe_dump(BASE))
     assert main(["optimize", str(path), "--store", str(tmp_path / "s.sqlite")]) == 2
     assert "optimize: the config has no optimize section" in capsys.readouterr().err
+
+
+def test_shipped_optimize_configs_parse():
+    from pathlib import Path
+
+    from meshstaple.config import load_config
+
+    folder = Path(__file__).resolve().parents[1] / "configs" / "optimize"
+    names = sorted(p.name for p in folder.glob("*.yaml"))
+    assert names == ["barbed_staple.yaml", "staple_4d.yaml", "theta_leg.yaml"]
+    for name in names:
+        spec = load_config(folder / name).optimize
+        assert spec.objective == "phi_t" and spec.constraints == ("crossing_legs",)
+    assert len(load_config(folder / "barbed_staple.yaml").optimize.space) >= 5
+    assert load_config(folder / "staple_4d.yaml").optimize.keys == (
+        "particle.angle", "particle.leg", "particle.diameter", "particle.twist")

@@ -25,4 +25,4 @@ optimize:
   refine:
     candidates: 4
     target_rse: 0.004
-    rounds: 3
+    rounds: 2

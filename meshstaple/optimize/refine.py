@@ -91,7 +91,10 @@ class RaceOutcome:
 
     def describe(self) -> str:
         if not self.rounds:
-            return "refinement: none (refine.rounds is 0 or nothing to refine)"
+            if self.stop == "budget":
+                return ("refinement: not run, the time budget ended before its first round; the optimum is the "
+                        "best cheap trial (biased by the selection)")
+            return "refinement: none (refine.rounds is 0, or fewer than 2 candidates)"
         runs = ", ".join(f"{n} at rse {t:.3g}" for t, n in self.rounds)
         w, r = self.winner, self.runner_up
         gap = f"{separation(w, r):.2f}" if r is not None else "inf"

@@ -48,12 +48,13 @@ def describe(report) -> str:
     infeasible = ", ".join(f"{rule} {n}" for rule, n in sorted(report.infeasible.items())) or "none"
     lines = [f"optimize {report.config.name}: {report.explored} evaluated exploration trials in {report.store}; "
              f"this run evaluated {report.ran} in {report.wall_s:.1f} s wall, {report.cpu_s:.1f} s CPU "
-             f"({report.trial_core_s:.1f} core-s in trials) on {report.executor}; exploration stopped on "
+             f"({report.driver_cpu_s:.1f} s in the driver; {report.trial_core_s:.1f} core-s in trials) on "
+             f"{report.executor}; exploration stopped on "
              f"{report.explore_stop}",
              f"  infeasible draws (not evaluated): {infeasible}; failed or undefined: {report.failed}",
              f"  {report.race.describe()}"]
     w, r = report.race.winner, report.race.runner_up
-    lines.append(f"optimum: {_eval(w, obj)}")
+    lines.append(f"optimum: {_eval(w, obj)}" + ("" if report.race.rounds else " (not refined)"))
     if r is not None:
         lines.append(f"  runner-up: {_eval(r, obj)}; {separation(w, r):.2f} combined s.e. apart")
     if report.race.tied:
@@ -98,7 +99,8 @@ def optimum_dict(report) -> dict:
         "best_trial": ev(report.best_trial),
         "explored": report.explored, "ran": report.ran, "infeasible": report.infeasible, "failed": report.failed,
         "explore_stop": report.explore_stop, "executor": report.executor,
-        "wall_s": report.wall_s, "cpu_s": report.cpu_s, "trial_core_s": report.trial_core_s,
+        "wall_s": report.wall_s, "cpu_s": report.cpu_s, "driver_cpu_s": report.driver_cpu_s,
+        "trial_core_s": report.trial_core_s,
     }
 
 

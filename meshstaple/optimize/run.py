@@ -94,6 +94,9 @@ class OptimizeReport:
     wall_s, cpu_s : float
         Wall and CPU time of this run (CPU: this process and its local
         worker processes) [s].
+    driver_cpu_s : float
+        CPU time of this process alone (the sampler, the store, the fits,
+        and the trials when they run in-process) [s].
     trial_core_s : float
         Summed wall time of the trials this run evaluated [s].
     written : list of Path
@@ -112,6 +115,7 @@ class OptimizeReport:
     executor: str = ""
     wall_s: float = 0.0
     cpu_s: float = 0.0
+    driver_cpu_s: float = 0.0
     trial_core_s: float = 0.0
     written: list = field(default_factory=list)
 
@@ -226,6 +230,16 @@ class _Explorer:
         self.report.infeasible[rule] = self.report.infeasible.get(rule, 0) + 1
         self.streak += 1
 
+    def _progress(self) -> None:
+        """One more trial on the bar, with the best value so far ± its error and the time budget left."""
+        parts = []
+        if self.best is not None:
+            parts.append(f"best {self.spec.objective} {self.best[0]:.4g} ± {self.best[1]:.2g}")
+        if math.isfinite(self.deadline):
+            parts.append(f"{max(self.deadline - time.monotonic(), 0):.0f} s of exploration budget left")
+        self.bar.set_postfix_str("; ".join(parts), refresh=False)
+        self.bar.update(1)
+
     def room(self) -> int:
         """How many more trials to ask (0: stop asking)."""
         if self.report.explore_stop == "constraints":
@@ -276,7 +290,7 @@ class _Explorer:
                     self.study.tell(trial, state=TrialState.FAIL)
                     self.report.failed += 1
                     self.report.explored += 1
-                    self.bar.update(1)
+                    self._progress()
                     continue
                 res = _result(d, outcome, self.spec.objective)
                 trial.set_user_attr("result", res)
@@ -290,9 +304,7 @@ class _Explorer:
                     self.study.tell(trial, res["value"])
                     if self.best is None or self.spec.sign * (res["value"] - self.best[0]) > 0:
                         self.best = (res["value"], res["stderr"])
-                        self.bar.set_postfix_str(f"best {self.spec.objective} {res['value']:.4g} ± {res['stderr']:.2g}",
-                                                 refresh=False)
-                self.bar.update(1)
+                self._progress()
 
     def run(self) -> None:
         current = self.ask(min(self.spec.batch, self.room())) if self.room() else []
@@ -385,10 +397,12 @@ class _Refiner:
 
 # -- the command ---------------------------------------------------------------------
 
-def _cpu_s() -> float:
+def _cpu_s() -> tuple[float, float]:
+    """(CPU of this process, CPU of this process and its finished children) [s]."""
     own = resource.getrusage(resource.RUSAGE_SELF)
     kids = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+    mine = own.ru_utime + own.ru_stime
+    return mine, mine + kids.ru_utime + kids.ru_stime
 
 
 def run_optimize(
@@ -486,7 +500,8 @@ def run_optimize(
         bar.close()
         pool.close(abort)
         report.wall_s = time.monotonic() - t0
-        report.cpu_s = _cpu_s() - cpu0
+        cpu1 = _cpu_s()
+        report.driver_cpu_s, report.cpu_s = cpu1[0] - cpu0[0], cpu1[1] - cpu0[1]
     from meshstaple.optimize.report import json_ready, optimum_dict, write_outputs
 
     study.set_user_attr("meshstaple.optimum", json_ready(optimum_dict(report)))

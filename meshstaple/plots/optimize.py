@@ -33,8 +33,14 @@ from meshstaple.plots.paper import AXES
 __all__ = ["plot_study", "plot_store"]
 
 
+LABELS = {**{k: v[0] for k, v in AXES.items()},
+          "particle.barb_length": "barb length / l", "particle.barb_angle": "barb angle [°]",
+          "particle.barb_position": "barb position (fraction of the leg)", "particle.arm": "arm length",
+          "particle.arms": "arms", "model.packing_constant": "packing constant C"}
+
+
 def _axis_label(key: str) -> str:
-    return AXES.get(key, (key,))[0]
+    return LABELS.get(key, key)
 
 
 def _figure(w: float, h: float) -> Figure:
