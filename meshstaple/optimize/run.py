@@ -222,13 +222,13 @@ class _Explorer:
         self.best = None
 
     def _infeasible(self, trial, rule: str, reason: str) -> None:
+        """Tell an infeasible point: pruned, with a positive constraint value (never evaluated)."""
         from optuna.trial import TrialState
 
         trial.set_user_attr("meshstaple", {"stage": "explore", "infeasible": rule, "reason": reason})
         trial.set_constraint(rule, 1.0)
         self.study.tell(trial, state=TrialState.PRUNED)
         self.report.infeasible[rule] = self.report.infeasible.get(rule, 0) + 1
-        self.streak += 1
 
     def _progress(self) -> None:
         """One more trial on the bar, with the best value so far ± its error and the time budget left."""
@@ -262,6 +262,7 @@ class _Explorer:
             d = self.space.design(dict(trial.params))
             if isinstance(d, Infeasible):
                 self._infeasible(trial, d.rule, d.reason)
+                self.streak += 1
                 continue
             self.streak = 0
             trial.set_user_attr("meshstaple", {"stage": "explore", "driver": driver_id(), "design": d.key})
@@ -282,7 +283,6 @@ class _Explorer:
                     err = _rejected(outcome["rejected"])
                     if err is not None:
                         raise err
-                    self.streak -= 1  # a factory rejection found late is not a streak of draws
                     self._infeasible(trial, "particle", outcome["rejected"])
                     continue
                 if "error" in outcome:

@@ -14,6 +14,11 @@ even by SIGKILL). Study user attributes record what the study searches:
     refused, so a store never mixes two searches.
 ``meshstaple.name``, ``meshstaple.config``
     The config's name and its sections, for ``meshstaple plot STORE``.
+``meshstaple.optimum``
+    The last report (:func:`meshstaple.optimize.report.optimum_dict`).
+``meshstaple.staged:<config hash>``
+    A refinement run's result, kept as it arrives; it becomes a trial when
+    its round is done (:mod:`meshstaple.optimize.run`).
 
 Trials
 ------
