@@ -193,33 +193,34 @@ def case_map(args) -> None:
           f"({z_map:+.1f} s.e.; {z_tot:+.1f} with the map's fit systematics) |")
     print(f"| φ_t of the map's optimum design at the winner's precision | {pm(same.value, same.stderr)} | "
           f"{pm(w.value, w.stderr)} | {100 * (w.value - same.value) / same.value:+.2f} % ({z_same:+.1f} s.e.) |")
+    located = {}
     for key, (x, xe, xs) in (("particle.angle", (opt_map.x, opt_map.x_err, opt_map.x_sys)),
                              ("particle.leg", (opt_map.y, opt_map.y_err, opt_map.y_sys))):
-        ours = w.values[key] / (crown if key == "particle.leg" else 1.0)
+        scale = crown if key == "particle.leg" else 1.0
+        ours = w.values[key] / scale
         tot = math.hypot(xe, xs)
-        fitted = ""
+        fitted, both = "", tot
         if fit is not None:
-            scale = crown if key == "particle.leg" else 1.0
-            fitted = f"; fit {pm(fit.location[key] / scale, fit.location_err[key] / scale)}"
+            fe, fs = fit.location_err[key] / scale, fit.location_sys[key] / scale
+            fitted = f"; fit {pm(fit.location[key] / scale, fe)} (sys {fs:.2g})"
+            both = math.sqrt(tot**2 + fe**2 + fs**2)
+        located[key] = (abs(ours - x) <= 2 * tot, abs(ours - x) <= 2 * both)
         print(f"| {SYMBOL[key]} | {pm(x, xe)} (sys {xs:.2g}) | {ours:.4g} (winner{fitted}) | {ours - x:+.3g} = "
-              f"{(ours - x) / xe:+.1f} stat s.e., {(ours - x) / tot:+.1f} s.e. with the fit systematics |")
+              f"{(ours - x) / xe:+.1f} map stat s.e., {(ours - x) / tot:+.1f} with the map's fit systematics, "
+              f"{(ours - x) / both:+.1f} with the optimizer's fit errors too |")
     share = report.cpu_s / map_cpu if map_cpu else math.nan
     print(f"| CPU time | {map_cpu:.0f} core-s (sum over the designs) | {report.cpu_s:.1f} s (driver and workers) | "
           f"{100 * share:.1f} % of the map (target ≤ {100 * TARGET_CPU_SHARE:.0f} %) |")
     print(f"| wall time on {report.executor} | | {report.wall_s:.1f} s | target ≤ {TARGET_WALL_S:.0f} s |")
-    quick = bool(overrides(args))
     within = abs(rel) <= 0.01
     print("\n".join(describe_run(report)))
-    if quick:
-        print("targets not judged: --trials, --time-budget or --samples changed the config")
+    if overrides(args) or args.resume:
+        print("targets not judged: --trials, --time-budget, --samples or --resume")
     else:
-        print(f"targets: value within 1 % of the map's: {'met' if within else 'NOT met'}; location within 2 "
-              f"s.e. of the map's (with its fit systematics): "
-              + ("met" if all(abs(w.values[k] / (crown if k == 'particle.leg' else 1) - x) <= 2 * math.hypot(e, s)
-                              for k, x, e, s in (("particle.angle", opt_map.x, opt_map.x_err, opt_map.x_sys),
-                                                 ("particle.leg", opt_map.y, opt_map.y_err, opt_map.y_sys)))
-                 else "NOT met")
-              + f"; CPU ≤ 10 % of the map: {'met' if share <= TARGET_CPU_SHARE else 'NOT met'}; wall ≤ 85 s: "
+        print(f"targets: value within 1 % of the map's: {'met' if within else 'NOT met'}; location within 2 s.e. "
+              f"of the map's (its stat and fit systematics): {'met' if all(a for a, _ in located.values()) else 'NOT met'}"
+              f" (with the optimizer's fit errors too: {'met' if all(b for _, b in located.values()) else 'NOT met'})"
+              f"; CPU <= 10 % of the map: {'met' if share <= TARGET_CPU_SHARE else 'NOT met'}; wall <= 85 s: "
               + ("met" if report.wall_s <= TARGET_WALL_S else "NOT met"))
 
 
@@ -249,7 +250,7 @@ def case_beyond(name: str, args) -> None:
               f"({100 * (ratio - 1):+.0f} %) |")
     print("\n".join(describe_run(report)))
     print(f"- exported: {', '.join(str(p) for p in report.written if p.suffix in ('.yaml', '.stl'))}")
-    if not overrides(args):
+    if not (overrides(args) or args.resume):
         print(f"target: <= 10 min on 2 cores: {'met' if report.wall_s <= 600 else 'NOT met'} ({report.wall_s:.0f} s)")
 
 
