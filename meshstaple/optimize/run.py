@@ -458,6 +458,7 @@ def run_optimize(
     t0, cpu0 = time.monotonic(), _cpu_s()
     space = Space(config)
     spec = space.spec
+    make_sampler(spec, 0)  # a sampler whose package is missing fails here, before the store is made
     path = Path(store) if store is not None else default_store(config)
     study = open_study(config, path)
     report = OptimizeReport(config, path)
