@@ -157,7 +157,7 @@ def _check_map_code(rows, opt) -> None:
 
 
 def case_map(args) -> None:
-    from meshstaple.sweep.optimum import map_optimum
+    from meshstaple.analysis.optimum import map_optimum
 
     map_cfg = load_config(args.map_config)
     map_raw = yaml.safe_load(Path(args.map_config).read_text())

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from meshstaple.optimize.refine import SAMPLE_STEP, plan_samples, race, separation
-from meshstaple.optimize.spec import RefineSpec
+from meshstaple.config.optimize import RefineSpec
 
 
 @dataclass(frozen=True)

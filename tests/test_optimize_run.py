@@ -19,6 +19,7 @@ from meshstaple.model.pipeline import run_config
 from meshstaple.optimize.run import run_optimize
 from meshstaple.optimize.space import Space
 from meshstaple.optimize.study import load_problem, records
+from meshstaple.plots.optimize import plot_store
 from meshstaple.sweep.grid import crossing_legs
 
 CONFIG = {
@@ -50,6 +51,7 @@ def reference(tmp_path_factory):
     folder = tmp_path_factory.mktemp("ref")
     path = write_config(folder, CONFIG)
     report = run_optimize(load_config(path), folder / "ref.optuna.sqlite", folder / "out", workers=1, progress=False)
+    plot_store(report.store, folder / "out")  # as meshstaple optimize does
     return path, report
 
 
@@ -194,6 +196,8 @@ def test_resume_after_sigkill_keeps_every_finished_trial(tmp_path):
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "unfinished trials asked again" in done.stdout
+    for name in ("kill-best.yaml", "kill-best.stl", "kill-trials.csv", "kill-history.png", "kill-map.png"):
+        assert (tmp_path / "out" / name).is_file(), name
     after = trial_table(store)
     assert [t for t in after if t[0] in {b[0] for b in before}] == before
     assert not [t for t in after if t[1] == "RUNNING"]

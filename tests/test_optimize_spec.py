@@ -14,25 +14,34 @@ BASE = {
 }
 
 
-def config(**optimize):
+def config(particle=None, **optimize):
     section = {"objective": "phi", "space": {"particle.angle": [30, 120]}}
     section.update(optimize)
-    return {**BASE, "optimize": section}
+    return {**BASE, "particle": particle or BASE["particle"], "optimize": section}
+
+
+STAR = {"kind": "star", "arm": 0.5, "diameter": 0.035}
+BARBED = {"kind": "barbed_staple", "crown": 1.0}
 
 
 def test_defaults_and_forms():
     cfg = parse_config(config(space={"particle.angle": [20, 120], "particle": {"leg": [0.1, 1.5]},
                                      "particle.diameter": {"range": [0.005, 0.1], "log": True},
-                                     "particle.arms": [3, 6]}))
+                                     "model.packing_constant": [8, 12]}))
     spec = cfg.optimize
-    assert spec.keys == ("particle.angle", "particle.leg", "particle.diameter", "particle.arms")
+    assert spec.keys == ("particle.angle", "particle.leg", "particle.diameter", "model.packing_constant")
     assert spec.space[2].log and not spec.space[0].log
-    assert spec.space[3].integer and not spec.space[1].integer
+    assert not any(d.integer for d in spec.space)
     assert (spec.direction, spec.sampler, spec.trials, spec.constraints) == ("maximize", "tpe", 100, ())
     assert spec.startup == max(10, 4 * 4)
     assert spec.refine.rounds == 3 and spec.sign == 1.0
     # the design sections are unaffected: the optimize section is not part of the design's hash
     assert cfg.hash() == parse_config(BASE).hash()
+
+
+def test_integer_keys():
+    spec = parse_config(config(particle=STAR, space={"particle.arms": [3, 6], "particle.arm": [0.2, 1.0]})).optimize
+    assert spec.space[0].integer and not spec.space[1].integer
 
 
 def test_unit_coordinates_round_trip():
@@ -50,11 +59,13 @@ BAD = [
     (config(space={"particle.angle": [60, 60]}), "optimize.space.particle.angle", "is empty"),
     (config(space={"particle.angle": [120, 20]}), "optimize.space.particle.angle", "is reversed"),
     (config(space={"particle.angle": [20]}), "optimize.space.particle.angle", "expected [low, high]"),
-    (config(space={"particle.angle": [20, "ninety"]}), "optimize.space.particle.angle[1]", "expected a finite number"),
+    (config(space={"particle.angle": [20, "ninety"]}), "optimize.space.particle.angle[1]", "expected a number"),
     (config(space={"particle.angle": [20, 200]}), "optimize.space.particle.angle", "bound 200 is invalid"),
-    (config(space={"particle.barb_length": [0.0, 0.3]}), "optimize.space.particle.barb_length",
+    (config(particle=BARBED, space={"particle.barb_length": [0.0, 0.3]}), "optimize.space.particle.barb_length",
      "bound 0.0 is invalid: particle.barb_length: must be positive"),
-    (config(space={"particle.arms": [2.5, 6]}), "optimize.space.particle.arms", "whole numbers"),
+    (config(space={"particle.barb_length": [0.1, 0.3]}), "optimize.space.particle.barb_length",
+     "does not apply to kind staple"),
+    (config(particle=STAR, space={"particle.arms": [2.5, 6]}), "optimize.space.particle.arms", "whole numbers"),
     (config(space={"particle.leg": {"range": [0, 1], "log": True}}), "optimize.space.particle.leg", "positive low"),
     (config(space={"particle.leg": {"rang": [0.1, 1]}}), "optimize.space.particle.leg.rang", "did you mean"),
     (config(space={}), "optimize.space", "expected a mapping"),
@@ -65,7 +76,7 @@ BAD = [
     (config(sampler="bayes"), "optimize.sampler", "not one of tpe, cmaes, gp, random"),
     (config(trials=0), "optimize.trials", "must be >= 1"),
     (config(trails=10), "optimize.trails", "did you mean optimize.trials"),
-    (config(time_budget=-5), "optimize.time_budget", "must be positive"),
+    (config(time_budget=-5), "optimize.time_budget", "must be in (0, 1e+09]"),
     (config(batch=1.5), "optimize.batch", "whole number"),
     (config(refine={"share": 1.0}), "optimize.refine.share", "must be in [0, 1)"),
     (config(refine={"target_rse": 0}), "optimize.refine.target_rse", "must be in (0, 1)"),

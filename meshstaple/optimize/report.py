@@ -14,8 +14,9 @@ Into the output folder (``-o DIR``, default ``results/<config name>/``):
     its standard error and sample count, seed, samples, wall time.
 ``<name>-optimum.json``
     The optimum, its uncertainty and how it was found.
-``<name>-history.png``, ``-parallel.png``, ``-slices.png``
-    The figures of :mod:`meshstaple.plots.optimize`.
+
+The figures (:mod:`meshstaple.plots.optimize`, a higher layer) are drawn
+from the store by ``meshstaple optimize`` and ``meshstaple plot``.
 """
 
 from __future__ import annotations
@@ -147,13 +148,9 @@ def write_trials_csv(study, keys, objective: str, path: Path) -> int:
 
 
 def write_outputs(report, study, folder: Path, scale: float = 1.0) -> list[Path]:
-    """Write the best design, its STL, the trials, the optimum and the figures; returns the paths.
-
-    The figures read the optimum from the study (``meshstaple.optimum``, set by
-    :func:`meshstaple.optimize.run.run_optimize`)."""
+    """Write the best design, its STL, the trials and the optimum; returns the paths."""
     from meshstaple.config import build_particle, parse_config
     from meshstaple.mesh.export import export_particle
-    from meshstaple.plots.optimize import plot_study
 
     folder.mkdir(parents=True, exist_ok=True)
     name = report.config.name
@@ -169,7 +166,6 @@ def write_outputs(report, study, folder: Path, scale: float = 1.0) -> list[Path]
     js = folder / f"{name}-optimum.json"
     js.write_text(json.dumps(json_ready(optimum_dict(report)), indent=2))
     written.append(js)
-    written += plot_study(study, folder, name=name)
     return written
 
 

@@ -6,7 +6,7 @@ config's base design with those values set and validated again
 grid point. It is *infeasible*, and never evaluated, when
 
 * a constraint of ``optimize.constraints`` (a sweep skip rule,
-  :data:`meshstaple.sweep.grid.FILTERS`) drops it, or
+  :data:`meshstaple.config.sweep.FILTERS`) drops it, or
 * the particle factory rejects it (a barb that does not fit).
 
 A feasible design runs with the sweep's seed policy: its seed is
@@ -26,10 +26,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from meshstaple.config import Config, build_particle
+from meshstaple.config import FILTERS, Config, build_particle
 from meshstaple.errors import InputError
 from meshstaple.model.outputs import REGISTRY, STAGES
-from meshstaple.sweep.grid import FILTERS, Design, design_config, design_seed
+from meshstaple.sweep.grid import Design, design_config, design_seed
 
 __all__ = ["Infeasible", "Space"]
 

@@ -2,7 +2,7 @@ r"""The optimum of the evaluated trials: a local quadratic fit, with bootstrap e
 
 The best trial of a noisy search is biased (upward when maximizing) and its
 location jumps between neighbouring trials. As for a design map
-(:mod:`meshstaple.sweep.optimum`), the optimum is located on a smooth local
+(:mod:`meshstaple.analysis.optimum`), the optimum is located on a smooth local
 fit instead, in any number of dimensions, and its uncertainty comes from a
 parametric bootstrap.
 

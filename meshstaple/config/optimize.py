@@ -22,25 +22,36 @@
         share: 0.25                 # of time_budget kept for the refinement
         max_samples: 4000000        # per evaluation
 
-:func:`parse_optimize` checks every key and raises
+:func:`read_optimize` (the reader of :class:`~meshstaple.config.parse.Config`'s
+``optimize`` section) checks every key and raises
 :class:`~meshstaple.errors.InputError` naming the dotted key
-(``optimize.space.particle.angle``) and the rule.
+(``optimize.space.particle.angle``) and the rule. A space key is a numeric
+``particle`` or ``model`` key (its declared rule is a :class:`~meshstaple.schema.Real`
+or a :class:`~meshstaple.schema.Count`) that the config's kind takes; both
+bounds must pass the key's rule.
 """
 
 from __future__ import annotations
 
-import difflib
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from meshstaple.errors import InputError
+from meshstaple.config.sections import ModelSpec
+from meshstaple.config.sweep import FILTERS
+from meshstaple.errors import InputError, shown
+from meshstaple.model.outputs import OUTPUTS
+from meshstaple.particle.kinds import kind_of
+from meshstaple.particle.spec import ParticleSpec
+from meshstaple.schema import Choice, Count, Maybe, Real, suggestion, unknown_key
 
-__all__ = ["Dimension", "RefineSpec", "OptimizeSpec", "parse_optimize", "SAMPLERS", "DIRECTIONS"]
+__all__ = ["Dimension", "RefineSpec", "OptimizeSpec", "read_optimize", "SAMPLERS", "DIRECTIONS"]
 
 SAMPLERS = ("tpe", "cmaes", "gp", "random")
 DIRECTIONS = ("maximize", "minimize")
-SPACE_SECTIONS = ("particle", "model")
+SPACE_SECTIONS = {"particle": ParticleSpec, "model": ModelSpec}
+MAX_TRIALS = 10**6
+MAX_BATCH = 4096
 
 
 @dataclass(frozen=True)
@@ -159,66 +170,24 @@ class OptimizeSpec:
 
 # -- checks -----------------------------------------------------------------------
 
-def _unknown(key: str, known) -> InputError:
-    hint = difflib.get_close_matches(key.rpartition(".")[2], list(known), n=1)
-    prefix = key.rpartition(".")[0]
-    extra = f"; did you mean {prefix}.{hint[0]}?" if hint else f"; known keys: {', '.join(known)}"
-    return InputError(key, f"unknown key{extra}")
-
-
 def _number(key: str, v: Any) -> float:
-    if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-        raise InputError(key, f"expected a finite number, got {v!r}")
-    return float(v)
+    return Real()(key, v)
 
 
-def _whole(key: str, v: Any, minimum: int) -> int:
-    if isinstance(v, float) and v.is_integer():
-        v = int(v)
-    if not isinstance(v, int) or isinstance(v, bool):
-        raise InputError(key, f"expected a whole number, got {v!r}")
-    if v < minimum:
-        raise InputError(key, f"must be >= {minimum}, got {v}")
-    return v
+def _whole(key: str, v: Any, minimum: int, maximum: int = 2**63 - 1) -> int:
+    return Count(minimum, maximum)(key, v)
 
 
-def _choice(key: str, v: Any, options) -> str:
-    if v not in options:
-        hint = difflib.get_close_matches(str(v), list(options), n=1)
-        extra = f"; did you mean {hint[0]!r}?" if hint else ""
-        raise InputError(key, f"{v!r} is not one of {', '.join(options)}{extra}")
-    return v
-
-
-def _numeric_keys() -> dict[str, str]:
-    """``{dotted key: "float" | "int"}`` of the numeric particle and model keys."""
-    from meshstaple.config import parse_config
-
-    defaults = parse_config({}).to_dict()
-    out = {}
-    for section in SPACE_SECTIONS:
-        for leaf, value in defaults[section].items():
-            key = f"{section}.{leaf}"
-            if isinstance(value, bool):
-                continue
-            if isinstance(value, int):
-                out[key] = "int"
-            elif isinstance(value, float):
-                out[key] = "float"
-            elif value is None:  # an optional number (reference_length, sampling_radius)
-                try:
-                    parse_config({section: {leaf: 1.0}})
-                    out[key] = "float"
-                except InputError:
-                    pass
-    return out
-
-
-def _all_keys() -> list[str]:
-    from meshstaple.config import parse_config
-
-    defaults = parse_config({}).to_dict()
-    return [f"{s}.{k}" for s in SPACE_SECTIONS for k in defaults[s]]
+def _numeric(section: str, leaf: str) -> str | None:
+    """``"float"`` or ``"int"`` for a numeric declared key, else None."""
+    rule = SPACE_SECTIONS[section].rule(leaf)
+    if isinstance(rule, Maybe):
+        rule = rule.rule
+    if isinstance(rule, Count):
+        return "int"
+    if isinstance(rule, Real):
+        return "float"
+    return None
 
 
 def _flatten_space(raw: dict) -> dict:
@@ -234,47 +203,47 @@ def _flatten_space(raw: dict) -> dict:
     return out
 
 
-def _dimension(config, key: str, spec: Any, kinds: dict) -> Dimension:
-    from meshstaple.sweep.grid import design_config
-
+def _dimension(key: str, spec: Any, kind) -> Dimension:
     name = f"optimize.space.{key}"
-    if key not in kinds:
-        known = _all_keys()
-        if key in known:
-            raise InputError(name, "is not a numeric key; the space takes numeric particle and model keys")
-        hint = difflib.get_close_matches(key, known, n=1)
-        extra = f"; did you mean {hint[0]}?" if hint else ""
-        raise InputError(name, f"is not a particle or model key{extra}")
+    section, _, leaf = key.partition(".")
+    declaration = SPACE_SECTIONS.get(section)
+    if declaration is None or leaf not in declaration.keys():
+        known = [f"{s}.{k}" for s, d in SPACE_SECTIONS.items() for k in d.keys()]
+        raise InputError(name, f"is not a particle or model key{suggestion(key, known)}")
+    number = _numeric(section, leaf)
+    if number is None:
+        raise InputError(name, "is not a numeric key; the space takes numeric particle and model keys")
+    if section == "particle" and leaf not in kind.keys:
+        raise InputError(name, f"does not apply to kind {kind.name}; its keys are {', '.join(kind.keys)}")
     log = False
     if isinstance(spec, dict):
         for k in spec:
             if k not in ("range", "log"):
-                raise _unknown(f"{name}.{k}", ("range", "log"))
+                raise unknown_key(name, k, ("range", "log"))
         if "range" not in spec:
             raise InputError(name, "expected [low, high] or {range: [low, high], log: true}")
         log = spec.get("log", False)
         if not isinstance(log, bool):
-            raise InputError(f"{name}.log", f"expected true or false, got {log!r}")
+            raise InputError(f"{name}.log", f"expected true or false, got {shown(log)}")
         spec = spec["range"]
     if not (isinstance(spec, (list, tuple)) and len(spec) == 2):
-        raise InputError(name, f"expected [low, high] or {{range: [low, high], log: true}}, got {spec!r}")
+        raise InputError(name, f"expected [low, high] or {{range: [low, high], log: true}}, got {shown(spec)}")
     low, high = _number(f"{name}[0]", spec[0]), _number(f"{name}[1]", spec[1])
+    bounds = f"[{shown(spec[0])}, {shown(spec[1])}]"
     if low == high:
-        raise InputError(name, f"the range [{spec[0]}, {spec[1]}] is empty: the low bound must be below the high one")
+        raise InputError(name, f"the range {bounds} is empty: the low bound must be below the high one")
     if low > high:
-        raise InputError(name, f"the range [{spec[0]}, {spec[1]}] is reversed: the low bound must be below the high one")
-    integer = kinds[key] == "int"
+        raise InputError(name, f"the range {bounds} is reversed: the low bound must be below the high one")
+    integer = number == "int"
     if integer and not (low.is_integer() and high.is_integer()):
-        raise InputError(name, f"{key} takes whole numbers; got bounds [{spec[0]}, {spec[1]}]")
+        raise InputError(name, f"{key} takes whole numbers; got bounds {bounds}")
     if log and low <= 0:
-        raise InputError(name, f"a log range needs a positive low bound, got {spec[0]}")
-    for bound in (low, high):
-        value = int(bound) if integer else bound
+        raise InputError(name, f"a log range needs a positive low bound, got {shown(spec[0])}")
+    for bound, given in ((low, spec[0]), (high, spec[1])):
         try:
-            design_config(config, {key: value})
+            declaration.check(leaf, int(bound) if integer else bound)
         except InputError as exc:
-            if exc.key == key:
-                raise InputError(name, f"bound {spec[0] if bound == low else spec[1]!r} is invalid: {exc}") from None
+            raise InputError(name, f"bound {shown(given)} is invalid: {exc}") from None
     return Dimension(key, low, high, log, integer)
 
 
@@ -282,93 +251,79 @@ def _refine(raw: Any) -> RefineSpec:
     if raw is None:
         return RefineSpec()
     if not isinstance(raw, dict):
-        raise InputError("optimize.refine", f"expected a mapping, got {raw!r}")
+        raise InputError("optimize.refine", f"expected a mapping, got {shown(raw)}")
     known = ("candidates", "target_rse", "rounds", "share", "max_samples")
     for k in raw:
         if k not in known:
-            raise _unknown(f"optimize.refine.{k}", known)
+            raise unknown_key("optimize.refine", k, known)
     out = {}
     if "candidates" in raw:
-        out["candidates"] = _whole("optimize.refine.candidates", raw["candidates"], 2)
+        out["candidates"] = _whole("optimize.refine.candidates", raw["candidates"], 2, 1000)
     if "rounds" in raw:
-        out["rounds"] = _whole("optimize.refine.rounds", raw["rounds"], 0)
+        out["rounds"] = _whole("optimize.refine.rounds", raw["rounds"], 0, 20)
     if "max_samples" in raw:
-        out["max_samples"] = _whole("optimize.refine.max_samples", raw["max_samples"], 1)
+        out["max_samples"] = _whole("optimize.refine.max_samples", raw["max_samples"], 1, 2**53)
     if "target_rse" in raw:
-        t = _number("optimize.refine.target_rse", raw["target_rse"])
-        if not 0 < t < 1:
-            raise InputError("optimize.refine.target_rse", f"must be in (0, 1), got {raw['target_rse']!r}")
-        out["target_rse"] = t
+        out["target_rse"] = Real(0.0, 1.0, open_lo=True, open_hi=True)("optimize.refine.target_rse", raw["target_rse"])
     if "share" in raw:
-        s = _number("optimize.refine.share", raw["share"])
-        if not 0 <= s < 1:
-            raise InputError("optimize.refine.share", f"must be in [0, 1), got {raw['share']!r}")
-        out["share"] = s
+        out["share"] = Real(0.0, 1.0, open_hi=True)("optimize.refine.share", raw["share"])
     return RefineSpec(**out)
 
 
-def parse_optimize(raw: Any, config) -> OptimizeSpec:
-    """Validate an ``optimize:`` mapping against the config it belongs to.
+KNOWN = ("objective", "direction", "space", "constraints", "trials", "time_budget", "sampler", "batch", "startup",
+         "refine")
 
-    Parameters
-    ----------
-    raw : dict
-        The section as read from YAML.
-    config : meshstaple.config.Config
-        The rest of the config: the base design every trial starts from.
+
+def read_optimize(raw: Any, sections: dict) -> OptimizeSpec | None:
+    """The ``optimize`` section of a raw config; ``sections`` holds the particle spec read before it.
 
     Returns
     -------
-    OptimizeSpec
+    OptimizeSpec or None
+        None when the config has no ``optimize`` section.
 
     Raises
     ------
     InputError
         Naming the dotted key: an unknown key, a space key that is not a
-        numeric particle or model key, a bound pair that is empty, reversed
-        or invalid for its key, an objective that is not an output, an
-        unknown constraint or sampler.
+        numeric particle or model key (or one the kind does not take), a
+        bound pair that is empty, reversed or invalid for its key, an
+        objective that is not an output, an unknown constraint or sampler.
     """
-    from meshstaple.model.outputs import OUTPUTS
-    from meshstaple.sweep.grid import FILTERS
-
+    if raw is None:
+        return None
     if not isinstance(raw, dict):
         raise InputError("optimize", f"expected a mapping with objective and space, got {type(raw).__name__}")
-    known = ("objective", "direction", "space", "constraints", "trials", "time_budget", "sampler", "batch",
-             "startup", "refine")
     for k in raw:
-        if k not in known:
-            raise _unknown(f"optimize.{k}", known)
+        if k not in KNOWN:
+            raise unknown_key("optimize", k, KNOWN)
     objective = raw.get("objective", "phi_t")
     if objective not in OUTPUTS:
-        hint = difflib.get_close_matches(str(objective), OUTPUTS, n=1)
-        extra = f"; did you mean {hint[0]!r}?" if hint else ""
-        raise InputError("optimize.objective", f"{objective!r} is not an output (outputs: {', '.join(OUTPUTS)}){extra}")
-    direction = _choice("optimize.direction", raw.get("direction", "maximize"), DIRECTIONS)
+        raise InputError("optimize.objective", f"{shown(objective)} is not an output (outputs: {', '.join(OUTPUTS)})"
+                                               f"{suggestion(objective, OUTPUTS)}")
+    direction = Choice(DIRECTIONS)("optimize.direction", raw.get("direction", "maximize"))
     space = raw.get("space")
     if not isinstance(space, dict) or not space:
         raise InputError("optimize.space", "expected a mapping of numeric particle or model keys to [low, high]")
-    kinds = _numeric_keys()
-    dims = tuple(_dimension(config, key, spec, kinds) for key, spec in _flatten_space(space).items())
+    kind = kind_of(sections["particle"].kind)
+    dims = tuple(_dimension(key, spec, kind) for key, spec in _flatten_space(space).items())
     constraints = raw.get("constraints", [])
     if isinstance(constraints, str):
         constraints = [constraints]
     if not isinstance(constraints, list):
-        raise InputError("optimize.constraints", f"expected a list of skip rules ({', '.join(FILTERS)}), got {constraints!r}")
+        raise InputError("optimize.constraints", f"expected a list of skip rules ({', '.join(FILTERS)}), "
+                                                 f"got {shown(constraints)}")
     for c in constraints:
-        _choice("optimize.constraints", c, tuple(FILTERS))
+        Choice(tuple(FILTERS))("optimize.constraints", c)
     out = dict(objective=objective, direction=direction, space=dims, constraints=tuple(dict.fromkeys(constraints)))
     if "trials" in raw:
-        out["trials"] = _whole("optimize.trials", raw["trials"], 1)
+        out["trials"] = _whole("optimize.trials", raw["trials"], 1, MAX_TRIALS)
     if raw.get("time_budget") is not None:
-        tb = _number("optimize.time_budget", raw["time_budget"])
-        if tb <= 0:
-            raise InputError("optimize.time_budget", f"must be positive seconds, got {raw['time_budget']!r}")
-        out["time_budget"] = tb
-    out["sampler"] = _choice("optimize.sampler", raw.get("sampler", "tpe"), SAMPLERS)
+        out["time_budget"] = Real(0.0, 1e9, open_lo=True, unit="s")("optimize.time_budget", raw["time_budget"])
+    out["sampler"] = Choice(SAMPLERS)("optimize.sampler", raw.get("sampler", "tpe"))
     if "batch" in raw:
-        out["batch"] = _whole("optimize.batch", raw["batch"], 1)
-    out["startup"] = (_whole("optimize.startup", raw["startup"], 1) if "startup" in raw
+        out["batch"] = _whole("optimize.batch", raw["batch"], 1, MAX_BATCH)
+    out["startup"] = (_whole("optimize.startup", raw["startup"], 1, MAX_TRIALS) if "startup" in raw
                       else max(10, 4 * len(dims)))
     out["refine"] = _refine(raw.get("refine"))
     return OptimizeSpec(**out)
