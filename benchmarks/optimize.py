@@ -141,18 +141,23 @@ def _map_rows(map_cfg, store: Path, run_map: bool, workers):
     return found
 
 
-def _check_map_code(rows, opt) -> None:
+def _check_map_code(map_cfg, rows, opt) -> None:
     """Run the three cells nearest the optimum again: today's code must give the stored numbers."""
+    from dataclasses import replace
+
+    from meshstaple.sweep.grid import design_config
+
     near = sorted(rows, key=lambda r: ((r["particle.angle"] - opt.x) / 100) ** 2
                   + ((r["particle.leg"] / r["particle.crown"] - opt.y) / 1.5) ** 2)[:3]
     for r in near:
-        stored = {section: {k: v for k, v in body.items() if v is not None}
-                  for section, body in json.loads(r["config"]).items()}  # Config.to_dict() of a round staple
-        again = run_config(parse_config(stored)).results["phi_t"]
-        if (again.value, again.stderr) != (r["phi_t"], r["phi_t_stderr"]):
+        cell = design_config(map_cfg, {"particle.angle": r["particle.angle"], "particle.leg": r["particle.leg"]})
+        cell = replace(cell, sampling=replace(cell.sampling, seed=r["seed"]))
+        again = run_config(cell).results["phi_t"]
+        if cell.hash() != r["config_hash"] or (again.value, again.stderr) != (r["phi_t"], r["phi_t_stderr"]):
             sys.exit(f"the map cell theta = {r['particle.angle']}, w/l = {r['particle.leg']} gives "
-                     f"{again.value} ± {again.stderr} today, {r['phi_t']} ± {r['phi_t_stderr']} in the store: "
-                     "the map was made by other code; run it again (python benchmarks/design_map.py --fresh)")
+                     f"{again.value} ± {again.stderr} today (config hash {cell.hash()}), {r['phi_t']} ± "
+                     f"{r['phi_t_stderr']} in the store ({r['config_hash']}): the map was made by other code; "
+                     "run it again (python benchmarks/design_map.py --fresh)")
     print(f"map check: {len(near)} cells near the optimum run again give the stored numbers exactly")
 
 
@@ -163,7 +168,7 @@ def case_map(args) -> None:
     map_raw = yaml.safe_load(Path(args.map_config).read_text())
     rows = _map_rows(map_cfg, Path(args.map), args.run_map, args.workers)
     opt_map = map_optimum(rows, "phi_t", bootstrap=args.bootstrap)
-    _check_map_code(rows, opt_map)
+    _check_map_code(map_cfg, rows, opt_map)
     map_cpu = sum(r["wall_s"] for r in rows)
     print(opt_map.describe())
 
