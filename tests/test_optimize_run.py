@@ -175,23 +175,44 @@ def count_complete(store):
         return 0
 
 
-def test_resume_after_sigkill_keeps_every_finished_trial(tmp_path):
+def _as_from_a_terminal():
+    # a job started in the background by a non-interactive shell inherits SIGINT ignored;
+    # a terminal's Ctrl-C reaches a process whose SIGINT has its default action
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _start_and_stop(cmd, store, at_least: int, sig):
+    """Start the command, send ``sig`` to its process group once ``at_least`` trials are finished."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_as_from_a_terminal)
+    t0 = time.monotonic()
+    while count_complete(store) < at_least:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - t0 < 120, "no trial finished"
+        time.sleep(0.02)
+    os.killpg(proc.pid, sig)
+    out, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+def test_ctrl_c_then_sigkill_then_resume_keeps_every_finished_trial(tmp_path):
     raw = dict(CONFIG, sampling={"samples": 20000, "seed": 8},
-               optimize={**CONFIG["optimize"], "trials": 30, "refine": {"rounds": 0}})
+               optimize={**CONFIG["optimize"], "trials": 36, "refine": {"rounds": 0}})
     path = write_config(tmp_path, raw, "kill")
     store = tmp_path / "kill.optuna.sqlite"
     cmd = [sys.executable, "-m", "meshstaple.cli", "optimize", str(path), "--store", str(store),
            "-o", str(tmp_path / "out"), "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-    t0 = time.monotonic()
-    while count_complete(store) < 8:
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() - t0 < 120, "no trial finished"
-        time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    # Ctrl-C: exit 130, the running trials failed and their points queued again, nothing left running
+    code, err = _start_and_stop(cmd, store, 4, signal.SIGINT)
+    assert code == 130 and "interrupted; finished results are kept" in err, err
+    table = trial_table(store)
+    assert not [t for t in table if t[1] == "RUNNING"]
+    assert [t for t in table if t[1] == "FAIL"] and [t for t in table if t[1] == "WAITING"]
+    # SIGKILL mid-batch: the trials it was running stay RUNNING in the store
+    code, _ = _start_and_stop(cmd, store, len([t for t in table if t[1] == "COMPLETE"]) + 8, signal.SIGKILL)
+    assert code == -signal.SIGKILL
     before = [t for t in trial_table(store) if t[1] == "COMPLETE"]
-    assert 8 <= len(before) < 30
+    assert 12 <= len(before) < 36
     assert any(t[1] == "RUNNING" for t in trial_table(store)), "the kill should land mid-batch"
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -200,12 +221,12 @@ def test_resume_after_sigkill_keeps_every_finished_trial(tmp_path):
         assert (tmp_path / "out" / name).is_file(), name
     after = trial_table(store)
     assert [t for t in after if t[0] in {b[0] for b in before}] == before
-    assert not [t for t in after if t[1] == "RUNNING"]
+    assert not [t for t in after if t[1] in ("RUNNING", "WAITING")]
     study, _ = load_problem(store)
     explored = [t for t in study.trials if t.user_attrs.get("meshstaple", {}).get("stage") == "explore"
                 and "result" in t.user_attrs]
-    assert len(explored) == 30
-    # the points left running by the kill were asked again: each failed trial's point has a finished twin
+    assert len(explored) == 36
+    # the points left running by the interrupt and the kill were asked again: each has a finished twin
     finished = {tuple(sorted(t[2].items())) for t in after if t[1] == "COMPLETE"}
     assert all(tuple(sorted(t[2].items())) in finished for t in after if t[1] == "FAIL")
 
