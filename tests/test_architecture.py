@@ -18,6 +18,7 @@ LAYERS = [
     ("meshstaple.config",),
     ("meshstaple.sweep",),
     ("meshstaple.analysis",),
+    ("meshstaple.optimize",),
     ("meshstaple.plots",),
     ("meshstaple.cli",),
 ]

@@ -1,4 +1,5 @@
-"""``meshstaple plot STORE [STORE ...] -o DIR``: the paper's figures from sweep stores."""
+"""``meshstaple plot STORE [STORE ...] -o DIR``: the paper's figures from sweep stores, an
+optimization's figures from an Optuna store (:mod:`meshstaple.plots.optimize`)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,14 @@ __all__ = ["register"]
 
 
 def plot(args) -> int:
+    from meshstaple.optimize.study import is_optuna_store
+    from meshstaple.plots.optimize import plot_store
     from meshstaple.plots.paper import plot_stores
 
-    written = plot_stores(args.stores, args.output)
+    studies = [s for s in args.stores if is_optuna_store(s)]
+    written = plot_stores([s for s in args.stores if s not in studies], args.output)
+    for store in studies:
+        written += plot_store(store, args.output)
     for path in written:
         print(f"wrote {path}")
     if not written:
@@ -21,7 +27,8 @@ def plot(args) -> int:
 
 def register(sub) -> None:
     """Add ``plot`` to the CLI's subparsers."""
-    p = sub.add_parser("plot", help="draw the paper's figures from sweep stores")
-    p.add_argument("stores", nargs="+", metavar="STORE", help="SQLite stores written by meshstaple sweep")
+    p = sub.add_parser("plot", help="draw the paper's figures from sweep stores, or an optimization's")
+    p.add_argument("stores", nargs="+", metavar="STORE",
+                   help="SQLite stores written by meshstaple sweep or meshstaple optimize")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the figures")
     p.set_defaults(func=plot)

@@ -1,7 +1,7 @@
 """Configs: YAML (or a mapping) -> a validated :class:`Config` of frozen sections.
 
 A config has the sections ``particle``, ``model``, ``sampling`` and
-optionally ``sweep``. Every key is declared once, with its default, rule and
+optionally ``sweep`` and ``optimize``. Every key is declared once, with its default, rule and
 meaning (:class:`~meshstaple.particle.spec.ParticleSpec`,
 :class:`ModelSpec`, :class:`SamplingSpec`); docs/config.md lists them all.
 Errors raise :class:`meshstaple.errors.InputError` naming the dotted key,
@@ -11,11 +11,13 @@ are merged before validation.
 Modules: :mod:`~meshstaple.config.reader` (the YAML reader and its limits),
 :mod:`~meshstaple.config.sections` (model and sampling keys),
 :mod:`~meshstaple.config.sweep` (grids and filters),
+:mod:`~meshstaple.config.optimize` (the design search),
 :mod:`~meshstaple.config.parse` (the whole config and its hash),
 :mod:`~meshstaple.config.reference` (the generated key reference).
 """
 
 from meshstaple.config.parse import Config, apply_overrides, load_config, parse_config, section
+from meshstaple.config.optimize import OptimizeSpec
 from meshstaple.config.sections import ModelSpec, SamplingSpec
 from meshstaple.config.sweep import FILTERS, SweepSpec
 from meshstaple.model.outputs import OUTPUTS
@@ -28,6 +30,7 @@ __all__ = [
     "ModelSpec",
     "SamplingSpec",
     "SweepSpec",
+    "OptimizeSpec",
     "FILTERS",
     "KINDS",
     "OUTPUTS",

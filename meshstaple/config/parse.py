@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable
 
+from meshstaple.config.optimize import OptimizeSpec, read_optimize
 from meshstaple.config.reader import parse_yaml, read_text
 from meshstaple.config.sections import ModelSpec, SamplingSpec
 from meshstaple.config.sweep import SweepSpec, read_sweep
@@ -94,6 +95,7 @@ class Config:
     model : ModelSpec
     sampling : SamplingSpec
     sweep : SweepSpec or None
+    optimize : OptimizeSpec or None
     name : str
         The config file's stem (names the default sweep store).
     base_dir : str
@@ -105,6 +107,7 @@ class Config:
     sampling: SamplingSpec = section(plain(SamplingSpec), SamplingSpec, design=True,
                                      doc="samples, seed, engine")
     sweep: SweepSpec | None = section(read_sweep, doc="grid axes (meshstaple sweep)")
+    optimize: OptimizeSpec | None = section(read_optimize, doc="design search (meshstaple optimize)")
     name: str = "config"
     base_dir: str = "."
 
