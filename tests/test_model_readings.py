@@ -391,3 +391,16 @@ def test_readings_are_scale_invariant(scale):
     b = model.run(p.scaled(scale), 0.37 * scale, seed=2, budget=budget(4096)).probabilities
     for key in a:
         assert b[key].value == pytest.approx(a[key].value, rel=1e-9, abs=1e-12), key
+
+
+def test_config_words_are_the_registries_words():
+    from meshstaple.config import ModelSpec
+    from meshstaple.model.tbt import CENTRES, CROSSING, ORIENTATIONS, PLACEMENTS, THROW_LIMITS
+    from meshstaple._kernels.tbt import WEIGHTINGS
+
+    assert ModelSpec.rule("crossing").options == CROSSING
+    assert ModelSpec.rule("weighting").options == WEIGHTINGS
+    assert ModelSpec.rule("placement_centre").options == CENTRES
+    assert ModelSpec.rule("placement").options == tuple(PLACEMENTS)
+    assert ModelSpec.rule("throw_limit").options == THROW_LIMITS
+    assert ModelSpec.rule("orientation").options == ORIENTATIONS

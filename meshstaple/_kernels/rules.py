@@ -24,9 +24,16 @@ from dataclasses import dataclass
 from numba.core import types
 from numba.extending import overload
 
-from meshstaple.errors import InputError
+__all__ = ["Family", "Rule", "UnknownRule"]
 
-__all__ = ["Family", "Rule"]
+
+class UnknownRule(LookupError):
+    """A rule name the family does not have; ``key`` is the config key that chose it."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key = key
+        self.message = message
 
 
 @dataclass(frozen=True)
@@ -106,8 +113,8 @@ class Family:
         return tuple(self.rules)
 
     def get(self, name: str) -> Rule:
-        """The rule ``name``; InputError naming the family's key otherwise."""
+        """The rule ``name``; :class:`UnknownRule` naming the family's key otherwise."""
         try:
             return self.rules[name]
-        except KeyError:
-            raise InputError(self.key, f"{name!r} is not one of {', '.join(self.rules)}") from None
+        except (KeyError, TypeError):
+            raise UnknownRule(self.key, f"{name!r} is not one of {', '.join(self.rules)}") from None

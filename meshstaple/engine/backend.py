@@ -26,6 +26,7 @@ import numpy as np
 
 from meshstaple._kernels import nets as _nets
 from meshstaple._kernels.crossings import CROSSINGS
+from meshstaple._kernels.rules import UnknownRule
 from meshstaple._kernels.rotations import rotation_errors
 from meshstaple.errors import InputError
 from meshstaple.particle.particle import Particle
@@ -42,6 +43,7 @@ __all__ = [
     "get_backend",
     "branch_radius",
     "live_net_triangles",
+    "named_rule",
     "net_crossings",
     "net_kernel_arrays",
 ]
@@ -305,6 +307,14 @@ def _extent(points: np.ndarray) -> float:
     return float(np.linalg.norm(points.reshape(-1, 3), axis=1).max()) if points.size else 0.0
 
 
+def named_rule(family, name: str):
+    """The rule ``name`` of a registry of ``meshstaple._kernels.rules``; InputError naming its key otherwise."""
+    try:
+        return family.get(name)
+    except UnknownRule as err:
+        raise InputError(err.key, err.message) from None
+
+
 def branch_radius(p: Particle, crossing: str) -> float:
     """Radius of ``p``'s branches in the crossing test: 0 for centrelines, d/2 for solid wires.
 
@@ -314,7 +324,7 @@ def branch_radius(p: Particle, crossing: str) -> float:
         Unknown crossing rule, or ``surface`` for a particle without a round
         wire (the capsule form of the solid crossing needs one).
     """
-    CROSSINGS.get(crossing)
+    named_rule(CROSSINGS, crossing)
     if crossing == "centreline":
         return 0.0
     if not p.is_round:
@@ -340,7 +350,8 @@ def net_kernel_arrays(p1: Particle, p2: Particle, crossing: str = "centreline") 
     radius_f = branch_radius(p2, crossing)
     radius_b = branch_radius(p1, crossing)
     return (segs1, tris1, segs2, tris2, _extent(segs2) + _extent(tris1) + radius_f,
-            _extent(segs1) + _extent(tris2) + radius_b, CROSSINGS.get(crossing).params(), radius_f, radius_b)
+            _extent(segs1) + _extent(tris2) + radius_b, named_rule(CROSSINGS, crossing).params(), radius_f,
+            radius_b)
 
 
 def net_crossings(p1: Particle, p2: Particle, rotations, translations, detail: bool = False,

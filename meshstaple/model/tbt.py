@@ -42,7 +42,7 @@ from meshstaple._kernels.overlap import segment_spheres
 from meshstaple._kernels.sampling import AREA, EULER, POLAR, chunk_key
 from meshstaple._kernels.toi import pair_thresholds
 from meshstaple._kernels.traps import TRAPS
-from meshstaple.engine.backend import live_net_triangles, net_kernel_arrays
+from meshstaple.engine.backend import live_net_triangles, named_rule, net_kernel_arrays
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.excluded_volume import orientation_bases
@@ -54,6 +54,10 @@ __all__ = ["ThrowBounceTangle", "TBTResult", "Placements", "net_corners", "place
            "capsule_pair", "overlapping", "throw", "engaged", "bounce"]
 
 STREAM = 2
+# The rule registries' words, which the config declaration offers (model.bounce, model.trap, model.crossing).
+BOUNCE = BOUNCES.names
+TRAP = TRAPS.names
+CROSSING = CROSSINGS.names
 # Director draws per placement of the placement weighting (see docs/model.md, Eq. 6).
 DIRECTOR_DRAWS = 256
 ORIENTATIONS = ("isotropic", "pancake", "euler")
@@ -271,7 +275,8 @@ def bounce(particle: Particle, rotation: np.ndarray, position: np.ndarray, direc
         All False if the pair is not engaged.
     """
     dirs = np.ascontiguousarray(np.asarray(directions, dtype=np.float64).reshape(-1, 3))
-    return kt.traps_at(capsule_pair(particle, crossing), TRAPS.get(trap).params(), *_pose(rotation, position), dirs)
+    rule = named_rule(TRAPS, trap).params()
+    return kt.traps_at(capsule_pair(particle, crossing), rule, *_pose(rotation, position), dirs)
 
 
 @dataclass(frozen=True)
@@ -388,12 +393,12 @@ class ThrowBounceTangle:
         placement: str = "area",
         throw_limit: str = "none",
     ):
-        BOUNCES.get(bounce)
-        TRAPS.get(trap)
+        named_rule(BOUNCES, bounce)
+        named_rule(TRAPS, trap)
         self.orientation = _choice("model.orientation", orientation, ORIENTATIONS)
         self.placement_centre = _choice("model.placement_centre", placement_centre, CENTRES)
         self.weighting = _choice("model.weighting", weighting, kt.WEIGHTINGS)
-        self.crossing = CROSSINGS.get(crossing).name
+        self.crossing = named_rule(CROSSINGS, crossing).name
         self.placement = _choice("model.placement", placement, tuple(PLACEMENTS))
         self.throw_limit = _choice("model.throw_limit", throw_limit, THROW_LIMITS)
         self.pancake_rule = pancake_rule
@@ -410,7 +415,7 @@ class ThrowBounceTangle:
                    model.throw_limit)
 
     def _bounce_rule(self):
-        rule = BOUNCES.get(self.bounce)
+        rule = named_rule(BOUNCES, self.bounce)
         if rule.params._fields:
             return rule, rule.params(math.cos(math.radians(self.bounce_cone)))
         return rule, rule.params()
@@ -433,7 +438,7 @@ class ThrowBounceTangle:
             fibonacci_directions(self.directions), float(r_ex) if self.throw_limit == "r_ex" else math.inf,
             stages["engage"], stages["bounce"], kt.counter_layout(self.directions, bounce_rule.uniforms))
         director = kt.director_layout(self.directions, DIRECTOR_DRAWS) if self.weighting == "placement" else None
-        return pair, smp, director, bounce_params, TRAPS.get(self.trap).params()
+        return pair, smp, director, bounce_params, named_rule(TRAPS, self.trap).params()
 
     def run(
         self,
