@@ -17,49 +17,50 @@ from meshstaple.sweep.grid import expand
 ROOT = Path(__file__).resolve().parents[1]
 
 # Config.hash() of these designs (sweep stores are keyed by it): unchanged by the rewrite of the declaration;
-# they change only when a key joins the declaration (the rqmc keys did, and auto now means rqmc). DESIGNS: the number of designs of each sweep config
+# they change only when a key joins the declaration (the rqmc keys did, and auto now means rqmc; the
+# throw-bounce-tangle reading keys of issue 10 did). DESIGNS: the number of designs of each sweep config
 # and the sha256 of their keys in order.
 HASHES = {
-    "configs/barbed_staple.yaml": "a25b20d0a2bade21",
-    "configs/custom_backbone.yaml": "fc8993237af813c8",
-    "configs/hooked_staple.yaml": "60959dbf6e8487b9",
-    "configs/paper/fig11_twist.yaml": "a248f239d21e4402",
-    "configs/paper/fig12_pancake.yaml": "bdb02bed93588eb5",
-    "configs/paper/fig13_design_map.yaml": "2487684bdeda6090",
-    "configs/paper/fig3_5_theta.yaml": "a248f239d21e4402",
-    "configs/paper/fig7_leg.yaml": "a248f239d21e4402",
-    "configs/paper/fig9_thickness.yaml": "5f2826ec907894ca",
-    "configs/square_thick_staple.yaml": "74177f93a2ab6f3d",
-    "configs/standard_staple.yaml": "6f63bfebdef6253f",
-    "configs/star.yaml": "18576f145585deee",
-    "configs/twisted_staple.yaml": "e6b84525a05b6830",
+    "configs/barbed_staple.yaml": "67c4cfa2abb2cd2d",
+    "configs/custom_backbone.yaml": "fafb75bc84a338f6",
+    "configs/hooked_staple.yaml": "ea107e1f5d6f1f42",
+    "configs/paper/fig11_twist.yaml": "ced48607f89feaa7",
+    "configs/paper/fig12_pancake.yaml": "0253ff5212770d0e",
+    "configs/paper/fig13_design_map.yaml": "ab192f2bb8876266",
+    "configs/paper/fig3_5_theta.yaml": "ced48607f89feaa7",
+    "configs/paper/fig7_leg.yaml": "ced48607f89feaa7",
+    "configs/paper/fig9_thickness.yaml": "916b29387fb51853",
+    "configs/square_thick_staple.yaml": "00ecba1d4807635d",
+    "configs/standard_staple.yaml": "58226f40e5027bfb",
+    "configs/star.yaml": "eb863081d4b1ef8f",
+    "configs/twisted_staple.yaml": "d1f4ff43d08d20b5",
 }
 DESIGNS = {
-    "configs/paper/fig11_twist.yaml": (38, "886211757d5c9cbd"),
-    "configs/paper/fig12_pancake.yaml": (38, "15efe65d868b52b4"),
-    "configs/paper/fig13_design_map.yaml": (5750, "206bec1bf961b0a6"),
-    "configs/paper/fig3_5_theta.yaml": (37, "0f6e86af1b1b9ce0"),
-    "configs/paper/fig7_leg.yaml": (30, "da561d6f47904e40"),
-    "configs/paper/fig9_thickness.yaml": (7, "ad60ca32f2a803b3"),
+    "configs/paper/fig11_twist.yaml": (38, "f40a4dbaf0be7ca6"),
+    "configs/paper/fig12_pancake.yaml": (38, "577489fe1e2f16b2"),
+    "configs/paper/fig13_design_map.yaml": (5750, "e1385efd9ce25dbb"),
+    "configs/paper/fig3_5_theta.yaml": (37, "fa3ac1dea4ef4116"),
+    "configs/paper/fig7_leg.yaml": (30, "72a8234e4a8b8764"),
+    "configs/paper/fig9_thickness.yaml": (7, "22f5251e435cb064"),
 }
 RAW_HASHES = [
-    ({"particle": {"angle": 60}}, "e60afce01c4985ad"),
-    ({"sampling": {"samples": 100000.0}}, "47c4d8172ad6a2ad"),
-    ({"particle": {"cross_section": {"rectangle": [0.03, 0.05]}}}, "c135aed23f84c278"),
-    ({"particle": {"kind": "zshape", "cross_section": "square", "twist": 30}}, "e6ae49071750ab6b"),
-    ({"particle": {"kind": "star", "arms": 6, "layout": "spatial", "arm": 0.7}}, "bf187bd0587cf2be"),
-    ({"particle": {"kind": "sphere", "diameter": 1}}, "6066c1896c3f69b1"),
-    ({"particle": {"kind": "barbed_staple", "barb_position": 0.5, "catch_net": "legs"}}, "a3f8b67a856fbf6a"),
+    ({"particle": {"angle": 60}}, "b35638d75492936e"),
+    ({"sampling": {"samples": 100000.0}}, "6ead7b142462468a"),
+    ({"particle": {"cross_section": {"rectangle": [0.03, 0.05]}}}, "709469c26329cf51"),
+    ({"particle": {"kind": "zshape", "cross_section": "square", "twist": 30}}, "8241fead03a907d2"),
+    ({"particle": {"kind": "star", "arms": 6, "layout": "spatial", "arm": 0.7}}, "7e5de503dc76e71e"),
+    ({"particle": {"kind": "sphere", "diameter": 1}}, "eb1e4764e335e515"),
+    ({"particle": {"kind": "barbed_staple", "barb_position": 0.5, "catch_net": "legs"}}, "5f85573f360bef65"),
     ({"particle": {"kind": "backbone", "nodes": [[0, 0, 0], [1, 0, 0], [1, 1, 0]], "edges": [[0, 1], [1, 2]],
-                   "nets": [[0, 1, 2]]}}, "c9a8d4162b3acadd"),
+                   "nets": [[0, 1, 2]]}}, "216cdc8effe68fc5"),
     ({"particle": {"kind": "mesh", "file": "part.stl", "nets": [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]}},
-     "ab2ede33cfe47c1d"),
+     "36d7626b4ce71ef8"),
     ({"model": {"orientation": "pancake", "pancake_rule": "minimum", "outputs": "phi", "sampling_radius": 2,
                 "placement_centre": "box", "bounce": "reflection_cone", "bounce_cone": 30, "trap": "corner"}},
-     "f871b29c8c954e05"),
+     "56fb5071a32cbec2"),
     ({"sampling": {"seed": 0, "backend": "mesh", "estimator": "plain", "target_rse": 0.01, "time_budget": 10,
-                   "directions": 4, "segments": 16, "chunk": 1024, "tbt_chunk": 512}}, "18a39e750fc9590e"),
-    ({"particle": {"reference_length": 2}}, "8836d242368cecf1"),
+                   "directions": 4, "segments": 16, "chunk": 1024, "tbt_chunk": 512}}, "06bef3809c3329af"),
+    ({"particle": {"reference_length": 2}}, "4e8b2fb8a26c1a93"),
 ]
 
 

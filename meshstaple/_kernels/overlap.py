@@ -36,7 +36,7 @@ from meshstaple._kernels.rotations import ball_point, uniform_rotation
 from meshstaple._kernels.sampling import uniform
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def pose_point(r, tx, ty, tz, x, y, z):
     """R (x, y, z) + t for a row-major 9-tuple R."""
     return (r[0] * x + r[1] * y + r[2] * z + tx,
@@ -44,7 +44,7 @@ def pose_point(r, tx, ty, tz, x, y, z):
             r[6] * x + r[7] * y + r[8] * z + tz)
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def pose_segment(r, tx, ty, tz, seg):
     """End points of segment ``seg`` (2, 3) posed by (r, t), as a 6-tuple."""
     q0x, q0y, q0z = pose_point(r, tx, ty, tz, seg[0, 0], seg[0, 1], seg[0, 2])
@@ -52,7 +52,7 @@ def pose_segment(r, tx, ty, tz, seg):
     return q0x, q0y, q0z, q1x, q1y, q1z
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def matrix9(rot):
     """(3, 3) array -> row-major 9-tuple."""
     return (rot[0, 0], rot[0, 1], rot[0, 2], rot[1, 0], rot[1, 1], rot[1, 2], rot[2, 0], rot[2, 1], rot[2, 2])
@@ -176,6 +176,26 @@ def capsule_distances(segs1, segs2, rotations, translations):
         t = translations[p]
         out[p] = math.sqrt(chain_min_dist2(segs1, segs2, matrix9(rotations[p]), t[0], t[1], t[2], -1.0)[0])
     return out
+
+
+@nb.njit(cache=True, parallel=True)
+def capsule_overlap_distances(segs1, segs2, rho, rotations, translations):
+    """(k,) bool overlap and (k,) centreline distance [length] for poses (k, 3, 3), (k, 3).
+
+    Overlap is the predicate of :func:`pairs_overlap` (and so of
+    :func:`chains_overlap`, the throw-bounce-tangle placement test): some
+    squared segment-pair distance below rho^2, from the same minimum.
+    """
+    k = rotations.shape[0]
+    overlap = np.empty(k, dtype=np.bool_)
+    dist = np.empty(k)
+    rho2 = rho * rho
+    for p in nb.prange(k):
+        t = translations[p]
+        d2 = chain_min_dist2(segs1, segs2, matrix9(rotations[p]), t[0], t[1], t[2], -1.0)[0]
+        overlap[p] = d2 < rho2
+        dist[p] = math.sqrt(d2)
+    return overlap, dist
 
 
 @nb.njit(cache=True, parallel=True)

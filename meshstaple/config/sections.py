@@ -28,8 +28,9 @@ class ModelSpec(Section):
 
     SECTION = "model"
 
-    orientation: str = key("isotropic", Choice(("isotropic", "pancake")),
-                           "orientations of both particles: uniform, or resting flat (Sec. 6)")
+    orientation: str = key("isotropic", Choice(("isotropic", "pancake", "euler")),
+                           "orientations of both particles: uniform, or resting flat (Sec. 6); euler: uniform "
+                           "Euler angles (hypothesis, throw-bounce-tangle placements only)")
     pancake_rule: str = key("symmetric", Choice(("symmetric", "minimum")),
                             "which rests pancaking allows (meshstaple.particle.orient)")
     packing_constant: float = key(11.5, Length(unit="1"), "C of Eqs. 2-3")
@@ -37,11 +38,19 @@ class ModelSpec(Section):
     sampling_radius: float | None = key(None, Maybe(Length()),
                                         "placement ball of the plain V_ex estimator; default the sum of "
                                         "bounding radii")
-    placement_centre: str = key("centroid", Choice(("centroid", "box")),
+    placement_centre: str = key("centroid", Choice(("centroid", "box", "crown", "vertex_mean")),
                                 "the point of each particle the R_ex sphere joins (Eq. 4)")
-    bounce: str = key("hemisphere", Choice(("hemisphere", "reflection_cone")), "Omega_b, the bounce sector (Eq. 7)")
-    bounce_cone: float = key(45.0, Angle(), "half-angle of the reflection cone")
-    trap: str = key("blocked", Choice(("blocked", "corner")), "Omega_t, the trap rule (Eq. 7)")
+    placement: str = key("area", Choice(("area", "polar")),
+                         "placement point area-uniform on the R_ex sphere, or uniform in its angles (hypothesis)")
+    weighting: str = key("throw", Choice(("throw", "placement")),
+                         "Eq. 6 averaged over throws, or over placements as printed")
+    crossing: str = key("centreline", Choice(("centreline", "surface")),
+                        "a branch crosses a net with its centreline, or as the solid wire (Eq. 6)")
+    throw_limit: str = key("none", Choice(("none", "r_ex")), "a throw hits only within this distance (Eq. 5)")
+    bounce: str = key("hemisphere", Choice(("hemisphere", "reflection_cone", "normal_cone")),
+                      "Omega_b, the bounce sector (Eq. 7)")
+    bounce_cone: float = key(45.0, Angle(), "half-angle of the reflection and normal cones")
+    trap: str = key("blocked", Choice(("blocked", "corner", "wedged", "sector")), "Omega_t, the trap rule (Eq. 7)")
 
 
 @dataclass(frozen=True)
