@@ -368,7 +368,7 @@ def test_all_readings_through_the_pipeline_with_their_notes():
     cfg = Config(model=ModelSpec(outputs=outputs, **READING), sampling=SamplingSpec(samples=8192, seed=2))
     res = run_particle(staple(angle=60), cfg)
     assert all(math.isfinite(e.value) and e.stderr > 0 for e in res.results.values())
-    assert any("orientation euler" in n for n in res.notes)
+    assert res.extra["v_ex_estimator"] == "union"  # rqmc maps its points to Haar rotations only
     assert 0.0 <= res.extra["undirected_fraction"] < 0.01
 
 
@@ -404,3 +404,35 @@ def test_config_words_are_the_registries_words():
     assert ModelSpec.rule("placement").options == tuple(PLACEMENTS)
     assert ModelSpec.rule("throw_limit").options == THROW_LIMITS
     assert ModelSpec.rule("orientation").options == ORIENTATIONS
+
+
+def test_euler_orientations_reach_the_excluded_volume():
+    """A rod's V_ex under uniform Euler angles: the union estimator is exact per rotation,
+    |A| = 4/3 pi rho^3 + 2 pi rho^2 L + 2 rho L^2 |sin gamma|, so it must match the
+    Euler-angle average of |sin gamma| by quadrature, within 3 standard errors."""
+    from meshstaple.model.excluded_volume import ExcludedVolume
+    from meshstaple.model.montecarlo import Budget
+    from meshstaple.particle import backbone
+
+    L, d = 1.0, 0.05
+    rod = backbone([[0, 0, 0], [L, 0, 0]], [[0, 1]], diameter=d)
+    rho = d
+    n = 400
+    a = (np.arange(n) + 0.5) / n
+    al, be, ga = np.meshgrid(2 * np.pi * a, np.pi * a, 2 * np.pi * a, indexing="ij", sparse=True)
+    # x . Rz(al) Ry(be) Rz(ga) x, the cosine of the angle between the rods
+    cos = np.cos(al) * np.cos(be) * np.cos(ga) - np.sin(al) * np.sin(ga)
+    mean_sin = np.sqrt(np.clip(1 - cos**2, 0, 1)).mean()
+    exact = 4 / 3 * np.pi * rho**3 + 2 * np.pi * rho**2 * L + 2 * rho * L**2 * mean_sin
+    haar = 4 / 3 * np.pi * rho**3 + 2 * np.pi * rho**2 * L + 2 * rho * L**2 * np.pi / 4
+    res = ExcludedVolume(orientation="euler").run(rod, seed=3, budget=Budget(samples=200000))
+    assert res.estimator == "union"
+    assert abs(res.v_ex.z(exact)) < 3
+    assert abs(res.v_ex.z(haar)) > 10  # the hypothesis is distinguishable from Haar
+
+
+def test_rqmc_refuses_euler_orientations():
+    from meshstaple.model.excluded_volume import ExcludedVolume
+
+    with pytest.raises(InputError, match="sampling.estimator: rqmc maps its points to Haar rotations"):
+        ExcludedVolume(estimator="rqmc", orientation="euler").run(staple(), seed=1)

@@ -30,7 +30,7 @@ class ModelSpec(Section):
 
     orientation: str = key("isotropic", Choice(("isotropic", "pancake", "euler")),
                            "orientations of both particles: uniform, or resting flat (Sec. 6); euler: uniform "
-                           "Euler angles (hypothesis, throw-bounce-tangle placements only)")
+                           "Euler angles (an implementation hypothesis, V_ex and placements alike)")
     pancake_rule: str = key("symmetric", Choice(("symmetric", "minimum")),
                             "which rests pancaking allows (meshstaple.particle.orient)")
     packing_constant: float = key(11.5, Length(unit="1"), "C of Eqs. 2-3")

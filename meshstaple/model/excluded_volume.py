@@ -49,7 +49,7 @@ from meshstaple._kernels import vex_rqmc as kq
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.montecarlo import Budget, run_chunks, run_scrambles
-from meshstaple._kernels.sampling import FIXED, ISOTROPIC, PANCAKE
+from meshstaple._kernels.sampling import EULER, FIXED, ISOTROPIC, PANCAKE
 from meshstaple.particle.orient import pancake_bases
 from meshstaple.particle.particle import Particle
 
@@ -109,11 +109,13 @@ def orientation_bases(p1: Particle, p2: Particle, orientation: str, pancake_rule
     """
     if orientation == "isotropic":
         return ISOTROPIC, np.eye(3)[None].copy()
+    if orientation == "euler":
+        return EULER, np.eye(3)[None].copy()
     if orientation == "pancake":
         if p1 is not p2:
             raise InputError("model.orientation", "pancake orientations need two particles of the same design")
         return PANCAKE, np.ascontiguousarray(pancake_bases(p1, pancake_rule))
-    raise InputError("model.orientation", f"{orientation!r} is not one of isotropic, pancake")
+    raise InputError("model.orientation", f"{orientation!r} is not one of isotropic, pancake, euler")
 
 
 class ExcludedVolume:
@@ -124,7 +126,9 @@ class ExcludedVolume:
     estimator : {"auto", "rqmc", "union", "plain"}
         ``auto`` is ``rqmc`` for round backbones on the capsule backend and
         ``plain`` otherwise.
-    orientation : {"isotropic", "pancake"}
+    orientation : {"isotropic", "pancake", "euler"}
+        ``euler``: uniform ZYZ Euler angles, an implementation hypothesis (not Haar); its
+        ``auto`` estimator is ``union``, since ``rqmc`` maps its points to Haar rotations.
     pancake_rule : {"symmetric", "minimum"}
         See :mod:`meshstaple.particle.orient`.
     sampling_radius : float, optional
@@ -183,7 +187,10 @@ class ExcludedVolume:
             raise InputError("sampling.backend", "capsule needs round cross-sections; use mesh or auto")
         estimator = self.estimator
         if estimator == "auto":
-            estimator = "rqmc" if backend == "capsule" else "plain"
+            estimator = "plain" if backend != "capsule" else "union" if self.orientation == "euler" else "rqmc"
+        if estimator == "rqmc" and self.orientation == "euler":
+            raise InputError("sampling.estimator", "rqmc maps its points to Haar rotations; orientation euler "
+                                                   "needs union or plain")
         if estimator in ("union", "rqmc") and backend != "capsule":
             raise InputError("sampling.estimator",
                              f"{estimator} needs round backbones on the capsule backend; use plain")

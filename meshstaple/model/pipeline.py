@@ -122,15 +122,9 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         raise InputError("model.outputs", "p_v, p_e, p_et, p_t and phi_t need the exact capsule engine: "
                          "a round cross-section")
     notes = []
-    vex_orientation = model.orientation
-    if vex_orientation == "euler":
-        # The Euler-angle hypothesis is wired into the throw-bounce-tangle placements only.
-        vex_orientation = "isotropic"
-        notes.append("orientation euler: V_ex (and so R_ex) uses Haar orientations; the throw-bounce-tangle "
-                     "placements use uniform Euler angles")
     vex_model = ExcludedVolume(
         estimator=sampling.estimator,
-        orientation=vex_orientation,
+        orientation=model.orientation,
         pancake_rule=model.pancake_rule,
         sampling_radius=model.sampling_radius,
         backend=sampling.backend,

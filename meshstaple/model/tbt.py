@@ -39,7 +39,7 @@ from meshstaple._kernels import tbt as kt
 from meshstaple._kernels.bounces import BOUNCES
 from meshstaple._kernels.crossings import CROSSINGS
 from meshstaple._kernels.overlap import segment_spheres
-from meshstaple._kernels.sampling import AREA, EULER, POLAR, chunk_key
+from meshstaple._kernels.sampling import AREA, POLAR, chunk_key
 from meshstaple._kernels.toi import pair_thresholds
 from meshstaple._kernels.traps import TRAPS
 from meshstaple.engine.backend import live_net_triangles, named_rule, net_kernel_arrays
@@ -428,10 +428,7 @@ class ThrowBounceTangle:
         """
         pair = capsule_pair(particle, self.crossing)
         stages = needed_stages([o for o in outputs if o in REGISTRY])
-        if self.orientation == "euler":
-            mode, bases = EULER, np.eye(3)[None].copy()
-        else:
-            mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
+        mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
         bounce_rule, bounce_params = self._bounce_rule()
         smp = kt.Sampling(
             float(r_ex), placement_centre(particle, self.placement_centre), mode, bases, PLACEMENTS[self.placement],
