@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 
 from meshstaple.config import load_config  # noqa: E402
 from meshstaple.sweep.run import run_sweep  # noqa: E402
-from meshstaple.sweep.store import Store, unique_designs  # noqa: E402
+from meshstaple.sweep.store import Store  # noqa: E402
 
 OUTPUTS = ["v_ex", "phi", "p_v", "p_e", "p_et", "p_t", "phi_t"]
 STORES = ROOT / "results" / "readings"
@@ -151,8 +151,9 @@ def run_reading(reading: Reading, samples: int, workers: int, only: tuple[str, .
         if report.failed or report.rejected:
             print(f"{reading.label} {name}: {len(report.failed)} failed, {len(report.rejected)} rejected",
                   file=sys.stderr)
+        keys = {d.key for d in report.grid.designs}  # a store may also hold rows of older configs
         with Store(path, create=False) as st:
-            rows[name] = unique_designs(st.rows())
+            rows[name] = [r for r in st.rows() if r["config_hash"] in keys]
     return rows
 
 
