@@ -92,3 +92,19 @@ def test_map_optimum_from_store_rows():
         r["particle.twist"] = float(k % 2)
     with pytest.raises(InputError, match="particle.twist also vary"):
         map_optimum(twisted, "phi_t")
+
+def test_the_last_fit_widens_its_window_like_the_others():
+    """The fit about the final centre, like every fit before it, widens its window until it holds
+    enough cells (a centre that moved to a sparse edge once left the last fit empty: TypeError)."""
+    from meshstaple.analysis.optimum import MIN_CELLS, _widening_fit
+
+    g = (np.arange(8) + 0.5) / 8
+    u = np.column_stack([a.ravel() for a in np.meshgrid(g, g)])
+    v = -((u - 0.5) ** 2).sum(axis=1)
+    s = np.full(len(v), 0.01)
+    corner = np.array([1.0, 1.0])
+    assert ((np.linalg.norm(u - corner, axis=1) < 0.15).sum()) < MIN_CELLS
+    fit, width = _widening_fit(u, v, s, corner, 0.15)
+    assert width > 0.15 and fit[6] >= MIN_CELLS
+    with pytest.raises(InputError, match="too few cells"):
+        _widening_fit(u[:MIN_CELLS - 1], v[:MIN_CELLS - 1], s[:MIN_CELLS - 1], corner, 0.15)

@@ -180,6 +180,17 @@ class _Region:
         return points + c, np.concatenate([b[1] for b in best])
 
 
+def _widening_fit(u, v, s, c, width):
+    """:func:`_fit` about c, the window widened by 1.5 until it holds enough cells: (fit, width)."""
+    fit = _fit(u, v, s, c, width)
+    while fit is None and width < 1.5:
+        width *= 1.5
+        fit = _fit(u, v, s, c, width)
+    if fit is None:
+        raise InputError("map", f"too few cells to fit a surface ({len(v)})")
+    return fit, width
+
+
 def _locate(u, v, s, h, region: _Region):
     """Steps 1-2 of the method: (centre, value, interior, cells, chi2/dof)."""
     top = np.argsort(v)[-CANDIDATES:]
@@ -190,12 +201,7 @@ def _locate(u, v, s, h, region: _Region):
     width = h
     interior = False
     for _ in range(MAX_STEPS):
-        fit = _fit(u, v, s, c, width)
-        while fit is None and width < 1.5:
-            width *= 1.5
-            fit = _fit(u, v, s, c, width)
-        if fit is None:
-            raise InputError("map", f"too few cells to fit a surface ({len(v)})")
+        fit, width = _widening_fit(u, v, s, c, width)
         beta, grad, hess, d, a, _, _ = fit
         target = None
         if np.linalg.eigvalsh(hess).max() < 0:
@@ -213,7 +219,7 @@ def _locate(u, v, s, h, region: _Region):
         c = target
         if moved < 1e-4 * width:
             break
-    fit = _fit(u, v, s, c, width)
+    fit, width = _widening_fit(u, v, s, c, width)
     return c, float(fit[0][0]), interior, fit[6], fit[5]
 
 
