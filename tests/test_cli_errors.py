@@ -92,7 +92,10 @@ def test_with_values_round_trips_every_kind(tmp_path):
     assert again.with_values({}).hash() == again.hash()
 
 
-def test_tbt_outputs_on_a_square_section_are_refused_up_front(capsys):
-    code, err = run_cli(["run", str(STANDARD.parent / "square_thick_staple.yaml"), "--set", "model.outputs=[p_t]"],
-                        capsys)
-    assert code == 2 and "model.outputs" in err and "round cross-section" in err
+def test_tbt_readings_the_mesh_engine_refuses_fail_up_front(capsys):
+    square = str(STANDARD.parent / "square_thick_staple.yaml")
+    code, err = run_cli(["run", square, "--set", "model.outputs=[p_t]", "--set", "sampling.backend=capsule"], capsys)
+    assert code == 2 and "sampling.backend" in err and "round" in err
+    code, err = run_cli(["run", square, "--set", "model.outputs=[p_t]", "--set", "model.crossing=surface",
+                         "--set", "model.trap=corner"], capsys)
+    assert code == 2 and err.startswith("meshstaple: error: model.trap:") and "centreline" in err

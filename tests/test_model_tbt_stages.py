@@ -22,7 +22,7 @@ import pytest
 from meshstaple._kernels import geometry as g
 from meshstaple._kernels import intervals as iv
 from meshstaple._kernels import tbt as kt
-from meshstaple._kernels import traps
+from meshstaple._kernels import capsules
 from meshstaple._kernels.overlap import matrix9
 from meshstaple._kernels.rotations import uniform_rotations
 from meshstaple.engine.capsule import CapsuleBackend
@@ -230,8 +230,8 @@ def test_trap_events_against_stepping_the_engine():
         b = pl.vector(k, "b")
         t = x + d["distance"][k] * u
         r = matrix9(rot)
-        s_c = traps.recontact(pair, r, *t, *b)[0]
-        s_e = traps.escape(pair, r, *t, *b, los, his, start)
+        s_c = capsules.recontact(pair, r, *t, *b)[0]
+        s_e = capsules.crossing_escape(pair, r, *t, *b, los, his, start)
         assert s_e > 0.0
         # the sampled bounce traps (default rule: blocked) exactly when s_c < s_e
         assert (d["trapped"][k] == 1.0) == (s_c < s_e)

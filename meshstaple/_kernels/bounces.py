@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from meshstaple._kernels.geometry import dot
+from meshstaple._kernels.geometry import dot, orthonormal_pair
 from meshstaple._kernels.rules import Family
 from meshstaple._kernels.sampling import uniform, unit_vector
 
@@ -45,17 +45,7 @@ def cone_direction(ax, ay, az, cos_half, u1, u2):
     The polar cosine is uniform in [cos_half, 1] (equal solid angle), the
     azimuth uniform about a.
     """
-    if abs(ax) < 0.9:
-        px, py, pz = 0.0, -az, ay
-    else:
-        px, py, pz = az, 0.0, -ax
-    pn = math.sqrt(px * px + py * py + pz * pz)
-    px /= pn
-    py /= pn
-    pz /= pn
-    qx = ay * pz - az * py
-    qy = az * px - ax * pz
-    qz = ax * py - ay * px
+    px, py, pz, qx, qy, qz = orthonormal_pair(ax, ay, az)
     ca = 1.0 - u1 * (1.0 - cos_half)
     sa = math.sqrt(max(0.0, 1.0 - ca * ca))
     ph = 2.0 * math.pi * u2

@@ -372,6 +372,21 @@ def triangle_solid_angle(ax, ay, az, bx, by, bz, cx, cy, cz):
     return 2.0 * math.atan2(num, den)
 
 
+@nb.njit(cache=True, fastmath=FASTMATH)
+def orthonormal_pair(ax, ay, az):
+    """Two unit vectors p, q that complete the unit vector a to a right-handed orthonormal basis (q = a x p)."""
+    if abs(ax) < 0.9:
+        px, py, pz = 0.0, -az, ay
+    else:
+        px, py, pz = az, 0.0, -ax
+    pn = math.sqrt(px * px + py * py + pz * pz)
+    px /= pn
+    py /= pn
+    pz /= pn
+    qx, qy, qz = cross(ax, ay, az, px, py, pz)
+    return px, py, pz, qx, qy, qz
+
+
 # -- rays from the origin --------------------------------------------------------
 
 

@@ -70,6 +70,53 @@ def _hull(lo, hi, l, h):
     return lo, hi
 
 
+@nb.njit(inline="always")
+def _edge_clip(lo, hi, ux, uy, uz, nx, ny, nz, vx, vy, vz, wx, wy, wz, gx, gy, gz, grow):
+    """Keep the s whose s u lies on the side of the edge line v -> w (in the plane of normal n) that holds g.
+
+    ``grow`` widens the half-plane by that length (0: exact).
+    """
+    mx, my, mz = cross(nx, ny, nz, wx - vx, wy - vy, wz - vz)
+    if dot(mx, my, mz, gx - vx, gy - vy, gz - vz) < 0.0:
+        mx = -mx
+        my = -my
+        mz = -mz
+    ml = math.sqrt(dot(mx, my, mz, mx, my, mz))
+    return clip_slab(lo, hi, dot(ux, uy, uz, mx, my, mz), dot(mx, my, mz, vx, vy, vz) - grow * ml, np.inf)
+
+
+@nb.njit(cache=True)
+def polygon_interval(ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz, nx, ny, nz, half, grow):
+    r"""Interval of s where s u lies in the prism of half-height ``half`` over a convex planar polygon.
+
+    The polygon is the triangle (a, b, c) when d = c, else the quadrilateral
+    (a, b, c, d) in cyclic order; n is its unit normal. Every prism and flat
+    piece of this module is this set: the slab :math:`|n\cdot x - n\cdot a| \le`
+    ``half`` cut by the half-planes of the edges (widened by ``grow``).
+    """
+    h = dot(nx, ny, nz, ax, ay, az)
+    lo, hi = clip_slab(-np.inf, np.inf, dot(ux, uy, uz, nx, ny, nz), h - half, h + half)
+    quad = dx != cx or dy != cy or dz != cz
+    if quad:
+        gx = 0.25 * (ax + bx + cx + dx)
+        gy = 0.25 * (ay + by + cy + dy)
+        gz = 0.25 * (az + bz + cz + dz)
+    else:
+        gx = (ax + bx + cx) / 3.0
+        gy = (ay + by + cy) / 3.0
+        gz = (az + bz + cz) / 3.0
+    lo, hi = _edge_clip(lo, hi, ux, uy, uz, nx, ny, nz, ax, ay, az, bx, by, bz, gx, gy, gz, grow)
+    lo, hi = _edge_clip(lo, hi, ux, uy, uz, nx, ny, nz, bx, by, bz, cx, cy, cz, gx, gy, gz, grow)
+    if quad:
+        lo, hi = _edge_clip(lo, hi, ux, uy, uz, nx, ny, nz, cx, cy, cz, dx, dy, dz, gx, gy, gz, grow)
+        lo, hi = _edge_clip(lo, hi, ux, uy, uz, nx, ny, nz, dx, dy, dz, ax, ay, az, gx, gy, gz, grow)
+    else:
+        lo, hi = _edge_clip(lo, hi, ux, uy, uz, nx, ny, nz, cx, cy, cz, ax, ay, az, gx, gy, gz, grow)
+    if lo > hi:
+        return np.inf, -np.inf
+    return lo, hi
+
+
 @nb.njit(cache=True)
 def pair_interval(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux, uy, uz, rho, tau2):
     r"""Interval of s with :math:`\operatorname{dist}([a_0, a_1], [b_0, b_1] + s u) \le \rho`.
@@ -126,18 +173,9 @@ def pair_interval(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux
         nx /= nl
         ny /= nl
         nz /= nl
-        h = dot(v00x, v00y, v00z, nx, ny, nz)
-        l, g = clip_slab(-np.inf, np.inf, dot(ux, uy, uz, nx, ny, nz), h - rho, h + rho)
-        # In-plane normals of the edges along a and along b: P lies between
-        # the edge lines through v00 and v11 (along a), v00 and v10 (along b).
-        mx, my, mz = cross(nx, ny, nz, eax, eay, eaz)
-        p = dot(v00x, v00y, v00z, mx, my, mz)
-        q = dot(v11x, v11y, v11z, mx, my, mz)
-        l, g = clip_slab(l, g, dot(ux, uy, uz, mx, my, mz), min(p, q), max(p, q))
-        mx, my, mz = cross(nx, ny, nz, ebx, eby, ebz)
-        p = dot(v00x, v00y, v00z, mx, my, mz)
-        q = dot(v10x, v10y, v10z, mx, my, mz)
-        l, g = clip_slab(l, g, dot(ux, uy, uz, mx, my, mz), min(p, q), max(p, q))
+        # P is the parallelogram v00, v10, v11, v01 (in cyclic order).
+        l, g = polygon_interval(ux, uy, uz, v00x, v00y, v00z, v10x, v10y, v10z, v11x, v11y, v11z, v01x, v01y, v01z,
+                                nx, ny, nz, rho, 0.0)
         lo, hi = _hull(lo, hi, l, g)
     return lo, hi
 
@@ -202,19 +240,8 @@ def _face_interval(xx, xy, xz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r
     nl = math.sqrt(dot(nx, ny, nz, nx, ny, nz))
     if nl == 0.0:
         return np.inf, -np.inf
-    nx /= nl
-    ny /= nl
-    nz /= nl
-    h = dot(nx, ny, nz, ax - xx, ay - xy, az - xz)
-    lo, hi = clip_slab(-np.inf, np.inf, dot(ux, uy, uz, nx, ny, nz), h - r, h + r)
-    for k in range(3):
-        vx, vy, vz, wx, wy, wz = triangle_edge(k, ax, ay, az, bx, by, bz, cx, cy, cz)
-        # inward in-plane normal of edge v -> w: n x (w - v)
-        mx, my, mz = cross(nx, ny, nz, wx - vx, wy - vy, wz - vz)
-        lo, hi = clip_slab(lo, hi, dot(ux, uy, uz, mx, my, mz), dot(mx, my, mz, vx - xx, vy - xy, vz - xz), np.inf)
-    if lo > hi:
-        return np.inf, -np.inf
-    return lo, hi
+    return polygon_interval(ux, uy, uz, ax - xx, ay - xy, az - xz, bx - xx, by - xy, bz - xz, cx - xx, cy - xy,
+                            cz - xz, cx - xx, cy - xy, cz - xz, nx / nl, ny / nl, nz / nl, r, 0.0)
 
 
 @nb.njit(cache=True)
@@ -242,3 +269,42 @@ def surface_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz,
                              prism_threshold(r, lseg + ledge))
         lo, hi = _hull(lo, hi, l, h)
     return lo, hi
+
+
+@nb.njit(cache=True)
+def coverage_end(los, his, start, count, eps):
+    """End of the union of intervals that grows from those holding s = 0 (0 if none does).
+
+    The first ``count`` intervals [los, his]; ``start`` marks those that hold
+    s = 0 by an exact static test; intervals closer than ``eps`` join.
+    """
+    cur = -np.inf
+    for j in range(count):
+        if start[j]:
+            cur = max(cur, his[j])
+    if cur == -np.inf:
+        return 0.0
+    changed = True
+    while changed:
+        changed = False
+        for j in range(count):
+            if los[j] <= cur + eps and his[j] > cur:
+                cur = his[j]
+                changed = True
+    return cur
+
+
+@nb.njit(inline="always")
+def keep_interval(los, his, start, count, lo, hi, at_zero):
+    """Append [lo, hi] to the lists (one that holds s = 0 by the exact test is widened to hold it); new count."""
+    if at_zero:
+        los[count] = min(lo, 0.0)
+        his[count] = max(hi, 0.0)
+        start[count] = True
+        return count + 1
+    if lo <= hi:
+        los[count] = lo
+        his[count] = hi
+        start[count] = False
+        return count + 1
+    return count

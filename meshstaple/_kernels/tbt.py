@@ -36,12 +36,12 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from meshstaple._kernels import capsules, meshes  # noqa: F401  (the engines' registry entries)
 from meshstaple._kernels.bounces import bounce_direction
-from meshstaple._kernels.nets import pose_engagement
-from meshstaple._kernels.overlap import chains_overlap, matrix9
+from meshstaple._kernels.engines import contact_frame, pair_contact, pair_engagement, pair_overlaps, pair_work
+from meshstaple._kernels.overlap import matrix9
 from meshstaple._kernels.sampling import haar_rotation, relative_rotation, sphere_direction, uniform, unit_vector
 from meshstaple._kernels.threads import run_ranges
-from meshstaple._kernels.toi import chain_impact, impact_contact
 from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
@@ -86,7 +86,10 @@ class Pair(NamedTuple):
     reach_b : net-crossing early-out radii; crossing : the crossing rule
     (:data:`~meshstaple._kernels.crossings.CROSSINGS`); radius_f, radius_b :
     radii of the branches of 2 and of 1 (read by ``surface``); eps :
-    tolerance of "moving apart" and of joining crossing intervals [length].
+    tolerance of "moving apart" and of joining crossing intervals [length];
+    engine : the geometry that answers the stages' questions, an entry of
+    :data:`~meshstaple._kernels.engines.ENGINES` (``Capsules()``, or the
+    meshes of :class:`~meshstaple._kernels.meshes.Meshes`).
     """
 
     one: Body
@@ -100,6 +103,7 @@ class Pair(NamedTuple):
     radius_f: float
     radius_b: float
     eps: float
+    engine: tuple
 
 
 class Layout(NamedTuple):
@@ -233,19 +237,17 @@ def placement_pose(i, key, smp, rot, tmp1, tmp2):
 
 @nb.njit(inline="always")
 def placement_overlaps(pair, r, tx, ty, tz):
-    """Stage 2: do the particles overlap at this pose (centreline distance < rho)?"""
-    return chains_overlap(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, r, tx, ty, tz,
-                          pair.rho, pair.reach)
+    """Stage 2: do the particles overlap at this pose (capsules: centreline distance < rho)?"""
+    return pair_overlaps(pair.engine, pair, r, tx, ty, tz)
 
 
 @nb.njit(inline="always")
 def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit):
-    """Stage 3: (s, i, j), the translation along u to first contact and the touching segment pair.
+    """Stage 3: (s, i, j), the translation along u to first contact and the touching pieces (segments, triangles).
 
     (inf, -1, -1) on a miss or when the contact lies beyond ``limit``.
     """
-    s, i, j = chain_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
-                           tx, ty, tz, ux, uy, uz, pair.rho, pair.reach)
+    s, i, j = pair_contact(pair.engine, pair, r, tx, ty, tz, ux, uy, uz, -np.inf)
     if i < 0 or s > limit:
         return np.inf, -1, -1
     return s, i, j
@@ -254,10 +256,7 @@ def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit):
 @nb.njit(inline="always")
 def engagement(pair, r, tx, ty, tz):
     """Stage 4: (segment, triangle, tau, engaged) of the pose: the first forward crossing and the verdict."""
-    fs, ft, fa, backward = pose_engagement(pair.one.segs, pair.one.tris, pair.two.segs, pair.two.tris,
-                                           pair.reach_f, pair.reach_b, pair.crossing, pair.radius_f,
-                                           pair.radius_b, r, tx, ty, tz)
-    return fs, ft, fa, fs >= 0 and backward
+    return pair_engagement(pair.engine, pair, r, tx, ty, tz)
 
 
 @nb.njit(inline="always")
@@ -298,11 +297,9 @@ def _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, i, j, throw, contact, ints,
     if row is None:
         if not (engaged and smp.need_bounce):
             return engaged
-        nx, ny, nz = impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, i, j,
-                                    pair.one.radius)[3:]
+        nx, ny, nz = contact_frame(pair.engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j)[3:]
     else:
-        px, py, pz, nx, ny, nz = impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, i, j,
-                                                pair.one.radius)
+        px, py, pz, nx, ny, nz = contact_frame(pair.engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j)
         row[4] = 1.0 if engaged else 0.0
         _put3(row, _D_CONTACT + 1, px, py, pz)
         _put3(row, _D_CONTACT + 4, nx, ny, nz)
@@ -464,9 +461,8 @@ def bounce_and_trap(pair, smp, bounce, trap, key, i, contact, ints, los, his, st
 
 @nb.njit(inline="always")
 def _trap_work(pair):
-    """The trap test's interval lists (los, his, start), one slot per segment-triangle pair."""
-    m = max(pair.two.segs.shape[0] * pair.one.tris.shape[0], pair.one.segs.shape[0] * pair.two.tris.shape[0]) + 1
-    return np.empty(m), np.empty(m), np.empty(m, dtype=np.bool_)
+    """The trap test's interval lists (los, his, start), from the pair's engine."""
+    return pair_work(pair.engine, pair)
 
 
 @nb.njit(inline="always")

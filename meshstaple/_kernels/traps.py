@@ -44,12 +44,11 @@ import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import cross, dot
-from meshstaple._kernels.crossings import branch_interval, branch_meets
-from meshstaple._kernels.intervals import pair_interval
-from meshstaple._kernels.overlap import pose_point, pose_segment
+from meshstaple._kernels.engines import edge_recontact, pair_contact, pair_escape
+from meshstaple._kernels.overlap import pose_segment
 from meshstaple._kernels.rules import Family
 
-__all__ = ["TRAPS", "Blocked", "Corner", "Wedged", "Sector", "trap_holds", "recontact", "escape"]
+__all__ = ["TRAPS", "Blocked", "Corner", "Wedged", "Sector", "trap_holds", "renewed_contact", "lost_engagement"]
 
 
 def trap_holds(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
@@ -60,102 +59,19 @@ def trap_holds(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his
 TRAPS = Family("model.trap", trap_holds)
 
 
-# -- events along the bounce -----------------------------------------------------
-
-
-@nb.njit(cache=True)
-def recontact(pair, r, tx, ty, tz, bx, by, bz):
-    """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none."""
-    one = pair.one.segs
-    two = pair.two.segs
-    best = np.inf
-    bi = -1
-    bj = -1
-    for j in range(two.shape[0]):
-        q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, two[j])
-        for i in range(one.shape[0]):
-            a = one[i]
-            lo, hi = pair_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,
-                                   bx, by, bz, pair.rho, pair.tau2[i, j])
-            if lo > hi or hi <= pair.eps:
-                continue
-            s = max(lo, 0.0)
-            if s < best:
-                best = s
-                bi = i
-                bj = j
-    return best, bi, bj
-
-
-@nb.njit(cache=True)
-def _coverage_end(los, his, start, count, eps):
-    """End of the union of intervals that grows from those holding s = 0 (0 if none does)."""
-    cur = -np.inf
-    for j in range(count):
-        if start[j]:
-            cur = max(cur, his[j])
-    if cur == -np.inf:
-        return 0.0
-    changed = True
-    while changed:
-        changed = False
-        for j in range(count):
-            if los[j] <= cur + eps and his[j] > cur:
-                cur = his[j]
-                changed = True
-    return cur
+@nb.njit(inline="always")
+def renewed_contact(pair, r, tx, ty, tz, bx, by, bz):
+    """s_c: the first renewed contact along b, from the pair's engine."""
+    return pair_contact(pair.engine, pair, r, tx, ty, tz, bx, by, bz, pair.eps)[0]
 
 
 @nb.njit(inline="always")
-def _store(los, his, start, count, lo, hi, at_zero):
-    """Keep an interval (one that holds s = 0 by the exact test is widened to hold it)."""
-    if at_zero:
-        los[count] = min(lo, 0.0)
-        his[count] = max(hi, 0.0)
-        start[count] = True
-        return count + 1
-    if lo <= hi:
-        los[count] = lo
-        his[count] = hi
-        start[count] = False
-        return count + 1
-    return count
+def lost_engagement(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
+    """s_e: the translation along b at which the engagement is lost, from the pair's engine."""
+    return pair_escape(pair.engine, pair, r, tx, ty, tz, bx, by, bz, los, his, start)
 
 
-@nb.njit(cache=True)
-def escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
-    """Translation along b at which the reciprocal engagement is lost, s_e (0 if not engaged)."""
-    one = pair.one
-    two = pair.two
-    rule = pair.crossing
-    rf = pair.radius_f
-    rb = pair.radius_b
-    count = 0
-    for j in range(two.segs.shape[0]):
-        p0x, p0y, p0z, p1x, p1y, p1z = pose_segment(r, tx, ty, tz, two.segs[j])
-        for f in range(one.tris.shape[0]):
-            c = one.tris[f]
-            lo, hi = branch_interval(rule, p0x, p0y, p0z, p1x, p1y, p1z, bx, by, bz, c[0, 0], c[0, 1], c[0, 2],
-                                     c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2], rf)
-            hit = branch_meets(rule, p0x, p0y, p0z, p1x, p1y, p1z, c[0, 0], c[0, 1], c[0, 2], c[1, 0], c[1, 1],
-                               c[1, 2], c[2, 0], c[2, 1], c[2, 2], rf)[0]
-            count = _store(los, his, start, count, lo, hi, hit)
-    s_e = _coverage_end(los, his, start, count, pair.eps)
-    count = 0
-    for f in range(two.tris.shape[0]):
-        c = two.tris[f]
-        ax, ay, az = pose_point(r, tx, ty, tz, c[0, 0], c[0, 1], c[0, 2])
-        bbx, bby, bbz = pose_point(r, tx, ty, tz, c[1, 0], c[1, 1], c[1, 2])
-        cx, cy, cz = pose_point(r, tx, ty, tz, c[2, 0], c[2, 1], c[2, 2])
-        for i in range(one.segs.shape[0]):
-            a = one.segs[i]
-            # the net of 2 moves along b: the segment of 1 moves along -b against it
-            lo, hi = branch_interval(rule, a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], -bx, -by, -bz,
-                                     ax, ay, az, bbx, bby, bbz, cx, cy, cz, rb)
-            hit = branch_meets(rule, a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], ax, ay, az, bbx, bby,
-                               bbz, cx, cy, cz, rb)[0]
-            count = _store(los, his, start, count, lo, hi, hit)
-    return min(s_e, _coverage_end(los, his, start, count, pair.eps))
+# -- the crossing point of the first forward crossing ------------------------------
 
 
 @nb.njit(cache=True)
@@ -218,10 +134,10 @@ class Sector(NamedTuple):
 @nb.njit(cache=True)
 def blocked(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
     """s_c < s_e."""
-    s_c = recontact(pair, r, tx, ty, tz, bx, by, bz)[0]
+    s_c = renewed_contact(pair, r, tx, ty, tz, bx, by, bz)
     if s_c == np.inf:
         return False
-    return s_c < escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start)
+    return s_c < lost_engagement(pair, r, tx, ty, tz, bx, by, bz, los, his, start)
 
 
 @TRAPS.rule("corner", Corner)
@@ -245,8 +161,8 @@ def _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los,
     c = -1 when the bounce is not blocked, the branch is parallel to the
     net's plane or the net has no corner.
     """
-    s_c = recontact(pair, r, tx, ty, tz, bx, by, bz)[0]
-    if s_c == np.inf or not s_c < escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
+    s_c = renewed_contact(pair, r, tx, ty, tz, bx, by, bz)
+    if s_c == np.inf or not s_c < lost_engagement(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
         return s_c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1
     x, y, z, vx, vy, vz, ok = crossing_motion(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau)
     if not ok:
@@ -262,21 +178,7 @@ def wedged(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, st
                                                        start)
     if c < 0:
         return False
-    edges = pair.one.corner_edges[c]
-    one = pair.one.segs
-    two = pair.two.segs
-    for j in range(two.shape[0]):
-        q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, two[j])
-        for e in range(edges.shape[0]):
-            i = edges[e]
-            if i < 0:
-                continue
-            a = one[i]
-            lo, hi = pair_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,
-                                   bx, by, bz, pair.rho, pair.tau2[i, j])
-            if lo <= hi and hi > pair.eps and max(lo, 0.0) <= s_c + pair.eps:
-                return True
-    return False
+    return edge_recontact(pair.engine, pair, r, tx, ty, tz, bx, by, bz, pair.one.corner_edges[c], s_c)
 
 
 @TRAPS.rule("sector", Sector)

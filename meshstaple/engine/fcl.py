@@ -70,6 +70,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from meshstaple._kernels.crossings import CROSSINGS
+from meshstaple._kernels.meshes import GROW, build_tree, solid_net_flags
 from meshstaple._kernels.overlap import capsule_distances, chain_mesh_clearance, winding_numbers
 from meshstaple._kernels.toi import capsule_impact_distances
 from meshstaple.engine.backend import (
@@ -79,13 +81,15 @@ from meshstaple.engine.backend import (
     as_directions,
     as_poses,
     backbone_segments,
+    live_net_triangles,
+    named_rule,
     net_crossings,
 )
 from meshstaple.errors import InputError
 from meshstaple.particle.particle import Particle
 from meshstaple.schema import SEGMENTS
 
-__all__ = ["MeshBackend"]
+__all__ = ["MeshBackend", "outer_assignment"]
 
 
 def _fcl():
@@ -110,16 +114,21 @@ class _Model:
     r_in: float
 
 
-def _outer_radius(chain: np.ndarray, tris: np.ndarray) -> float:
-    """max over triangles of min over segments of the largest vertex-segment distance."""
+def outer_assignment(chain: np.ndarray, tris: np.ndarray) -> tuple[float, np.ndarray]:
+    """r_out and, per triangle, the segment whose capsule of radius r_out holds it.
+
+    Each triangle goes to the segment of least largest vertex distance; r_out
+    is the largest of those distances over the triangles.
+    """
     a = chain[:, 0]
     e = chain[:, 1] - a
     ee = np.einsum("ij,ij->i", e, e)
     w = tris[:, :, None, :] - a  # (f, 3, m, 3)
     lam = np.where(ee > 0, np.einsum("fvmi,mi->fvm", w, e) / np.where(ee > 0, ee, 1.0), 0.0)
     lam = np.clip(lam, 0.0, 1.0)
-    d = np.linalg.norm(w - lam[..., None] * e, axis=-1)  # (f, 3, m)
-    return float(d.max(axis=1).min(axis=1).max())
+    far = np.linalg.norm(w - lam[..., None] * e, axis=-1).max(axis=1)  # (f, m)
+    seg = far.argmin(axis=1)
+    return float(far[np.arange(len(far)), seg].max()), seg.astype(np.int64)
 
 
 def _build_model(p: Particle, mesh, unit: float) -> _Model:
@@ -135,7 +144,7 @@ def _build_model(p: Particle, mesh, unit: float) -> _Model:
     r_out = r_in = 0.0
     if chain is not None:
         chain = chain / unit
-        r_out = _outer_radius(chain, tris)
+        r_out = outer_assignment(chain, tris)[0]
         nodes = np.ascontiguousarray(p.body_nodes, dtype=np.float64) / unit
         if (winding_numbers(nodes, tris) > 0.5).all():
             r_in = chain_mesh_clearance(chain, tris)
@@ -176,6 +185,7 @@ class MeshBackend:
         self.max_iterations = int(max_iterations)
         self._meshes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._models: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._trees: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     def prepare(self, p: Particle, unit: float = 1.0) -> _Model:
         """Build (once) the mesh of ``p``, and its fcl model and proxies in ``unit`` [length]."""
@@ -358,10 +368,31 @@ class MeshBackend:
 
     # -- net crossings -------------------------------------------------------------
 
-    def net_crossings(self, p1: Particle, p2: Particle, rotations, translations, detail: bool = False) -> NetCrossings:
-        """Segment-net crossings, both ways, from backbones and nets (the mesh plays no part).
+    def net_crossings(self, p1: Particle, p2: Particle, rotations, translations, detail: bool = False,
+                      crossing: str = "centreline") -> NetCrossings:
+        """Branch-net crossings, both ways.
 
-        See :func:`meshstaple.engine.backend.net_crossings`; a particle without
-        a backbone (an imported surface) only contributes its nets.
+        ``centreline``: the backbones' segments through the nets (the mesh
+        plays no part; see :func:`meshstaple.engine.backend.net_crossings`);
+        a particle without a backbone (an imported surface) only contributes
+        its nets. ``surface``: the branch is the solid, its mesh meeting the
+        closed net triangles of the other (exact triangle-pair intervals,
+        :mod:`meshstaple._kernels.meshes`); ``detail`` lists centreline
+        crossings only.
         """
-        return net_crossings(p1, p2, rotations, translations, detail=detail)
+        if named_rule(CROSSINGS, crossing).name == "centreline":
+            return net_crossings(p1, p2, rotations, translations, detail=detail)
+        if detail:
+            raise InputError("engine.detail", "the solid crossing test lists no crossings; use detail=False")
+        rot, tr = as_poses(rotations, translations)
+        trees = [self.solid_trees(p) for p in (p1, p2)]
+        grow = GROW * (p1.bounding_radius + p2.bounding_radius)
+        fwd, bwd = solid_net_flags(trees[0][0], trees[0][1], trees[1][0], trees[1][1], grow, rot, tr)
+        return NetCrossings(fwd, bwd)
+
+    def solid_trees(self, p: Particle):
+        """Bounding-volume trees of ``p``'s mesh and of its net triangles (body frame, particle units), built once."""
+        trees = self._trees.get(p)
+        if trees is None:
+            trees = self._trees[p] = (build_tree(self.prepare(p).triangles), build_tree(live_net_triangles(p)[0]))
+        return trees

@@ -77,6 +77,11 @@ class ExportReport:
     watertight : bool
         Whether the written mesh is closed.
     copies : int
+    placement : (4, 4) float
+        The affine map from the particle's design coordinates to the file's
+        coordinates of the first copy (scale, lay-flat rotation and shift,
+        file unit): what carries its nets into the file's frame
+        (:meth:`file_points`).
     """
 
     path: Path
@@ -84,6 +89,12 @@ class ExportReport:
     volume: float
     watertight: bool
     copies: int
+    placement: np.ndarray | None = None
+
+    def file_points(self, points) -> np.ndarray:
+        """Design-frame points (k, 3) carried to the file's coordinates of the first copy."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        return pts @ self.placement[:3, :3].T + self.placement[:3, 3]
 
 
 def export_particle(
@@ -137,10 +148,15 @@ def export_particle(
         raise InputError("export.gap", f"must be a positive clearance in mm, got {gap!r}")
     one = build_mesh(particle, segments)
     one.apply_scale(scale)
-    _lay_flat(one)
+    flat = _lay_flat(one)
+    # design -> body frame (origin at the centroid) -> scale -> laid flat -> file unit
+    to_body = np.eye(4)
+    to_body[:3, 3] = -particle.centroid
+    placement = np.diag([fmt.per_mm] * 3 + [1.0]) @ flat @ np.diag([scale] * 3 + [1.0]) @ to_body
     plate = _arrange(one, int(copies), 0.1 * float(one.extents.max()) if gap is None else float(gap))
     plate = _collapse_short_edges(plate, 2.0**-22 * float(np.abs(plate.bounds).max()))
-    report = ExportReport(path, len(plate.faces), float(plate.volume), bool(plate.is_watertight), int(copies))
+    report = ExportReport(path, len(plate.faces), float(plate.volume), bool(plate.is_watertight), int(copies),
+                          placement)
     plate.apply_scale(fmt.per_mm)
     try:
         plate.export(path, file_type=fmt.file_type)
@@ -149,12 +165,15 @@ def export_particle(
     return report
 
 
-def _lay_flat(mesh: trimesh.Trimesh) -> None:
-    """Turn ``mesh`` in place into its resting frame, with bounds from 0."""
+def _lay_flat(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Turn ``mesh`` in place into its resting frame, with bounds from 0; returns the (4, 4) transform applied."""
     transform = np.eye(4)
     transform[:3, :3] = resting_frame(mesh)[0]
     mesh.apply_transform(transform)
-    mesh.apply_translation(-mesh.bounds[0])
+    shift = -mesh.bounds[0]
+    mesh.apply_translation(shift)
+    transform[:3, 3] = shift
+    return transform
 
 
 def _arrange(mesh: trimesh.Trimesh, copies: int, gap: float) -> trimesh.Trimesh:

@@ -8,6 +8,7 @@ length).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,9 +22,41 @@ from meshstaple.particle.spec import DEFAULTS as D
 from meshstaple.particle.spec import declared
 from meshstaple.schema import Length, check_ratios
 
-__all__ = ["load_mesh_particle", "MAX_FILE_BYTES"]
+__all__ = ["load_mesh_particle", "own_solid_crossings", "MAX_FILE_BYTES"]
 
 MAX_FILE_BYTES = 512 * 2**20
+# Net points may lie this fraction of the surface's size outside its bounding box (rounding of exported files).
+NET_SLACK = 1e-6
+
+
+def own_solid_crossings(particle: Particle) -> list[int]:
+    """Indices of the nets of a surface particle that pass through its own solid; a warning names each.
+
+    A net vertex inside the solid (winding number > 1/2), or a net triangle
+    meeting the surface. Such a net is kept: the part inside the particle
+    cannot be met by another particle, so only its part outside counts
+    (docs/model.md, "Nets of imported surfaces").
+    """
+    from meshstaple._kernels.meshes import build_tree, soups_meet
+    from meshstaple._kernels.overlap import winding_numbers
+
+    mesh = particle.surface
+    tris = np.ascontiguousarray(mesh.vertices[mesh.faces], dtype=np.float64)
+    tree = build_tree(tris)
+    grow = 1e-12 * float(np.ptp(mesh.vertices, axis=0).max())
+    identity = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    found = []
+    for k, poly in enumerate(particle.nets):
+        inside = winding_numbers(np.ascontiguousarray(poly, dtype=np.float64), tris) > 0.5
+        net = build_tree(particle.net_triangles[particle.net_ids == k])
+        if inside.any() or soups_meet(tree, net, identity, 0.0, 0.0, 0.0, grow, False, np.zeros((0, 2, 3)), 0.0,
+                                                  np.zeros((0, 0)))[0] >= 0:
+            found.append(k)
+    if found:
+        names = ", ".join(f"particle.nets[{k}]" for k in found)
+        warnings.warn(f"{names} pass(es) through the surface's own solid; only the part outside it can be met "
+                      "by another particle", UserWarning, stacklevel=3)
+    return found
 
 
 @declared()
@@ -90,12 +123,22 @@ def load_mesh_particle(path: str | Path, nets: Sequence = D.nets,
             poly = np.zeros(0)
         if poly.ndim != 2 or poly.shape[1] != 3:
             raise InputError(f"particle.nets[{k}]", "must be a list of [x, y, z] points")
+        if len(poly) < 3:
+            raise InputError(f"particle.nets[{k}]", f"has {len(poly)} points; a net is a polygon of at least 3")
+        if not np.all(np.isfinite(poly)):
+            raise InputError(f"particle.nets[{k}]", "has non-finite coordinates")
+        lo, hi = mesh.bounds
+        slack = NET_SLACK * float(np.ptp(mesh.vertices, axis=0).max())
+        outside = np.flatnonzero(((poly < lo - slack) | (poly > hi + slack)).any(axis=1))
+        if len(outside):
+            raise InputError(f"particle.nets[{k}]", f"point {int(outside[0])} {poly[outside[0]].tolist()} lies outside "
+                             "the surface's bounding box; a net spans the particle's own openings")
         polys.append(poly)
     extents = resting_frame(mesh)[1]
     check_ratios("the surface's length", float(extents[0]),
                  {"particle.file": float(extents[2]), "particle.reference_length": reference_length})
     ref = float(extents[0]) if reference_length is None else reference_length
-    return Particle(
+    particle = Particle(
         nodes=np.zeros((0, 3)),
         edges=np.zeros((0, 2), dtype=np.int64),
         cross_section=CrossSection.round(float(extents[2])),
@@ -104,3 +147,5 @@ def load_mesh_particle(path: str | Path, nets: Sequence = D.nets,
         kind="mesh",
         surface=mesh,
     )
+    own_solid_crossings(particle)
+    return particle

@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from meshstaple import __version__
-from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.excluded_volume import (
     ExcludedVolume,
@@ -118,10 +117,11 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     outputs = model.outputs
     stages = needed_stages(outputs)
     budget = Budget(sampling.samples, sampling.target_rse, sampling.time_budget, sampling.chunk)
-    if stages["throw"] and not particle.is_round:
-        raise InputError("model.outputs", "p_v, p_e, p_et, p_t and phi_t need the exact capsule engine: "
-                         "a round cross-section")
     notes = []
+    if stages["throw"]:
+        from meshstaple.model.tbt import ThrowBounceTangle
+
+        ThrowBounceTangle.from_spec(model, sampling).check(particle)  # bad readings fail before V_ex runs
     vex_model = ExcludedVolume(
         estimator=sampling.estimator,
         orientation=model.orientation,

@@ -31,18 +31,21 @@ alternatives offered as options.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from meshstaple._kernels import meshes as km
 from meshstaple._kernels import tbt as kt
 from meshstaple._kernels.bounces import BOUNCES
 from meshstaple._kernels.crossings import CROSSINGS
+from meshstaple._kernels.engines import Capsules
 from meshstaple._kernels.overlap import segment_spheres
 from meshstaple._kernels.sampling import AREA, POLAR, chunk_key
 from meshstaple._kernels.toi import pair_thresholds
 from meshstaple._kernels.traps import TRAPS
-from meshstaple.engine.backend import live_net_triangles, named_rule, net_kernel_arrays
+from meshstaple.engine.backend import BACKENDS, live_net_triangles, named_rule, net_kernel_arrays
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
 from meshstaple.model.excluded_volume import orientation_bases
@@ -51,7 +54,7 @@ from meshstaple.model.outputs import REGISTRY, TBT_OUTPUTS, needed_stages
 from meshstaple.particle.particle import Particle
 
 __all__ = ["ThrowBounceTangle", "TBTResult", "Placements", "net_corners", "placement_centre", "ratio_product",
-           "capsule_pair", "overlapping", "throw", "engaged", "bounce"]
+           "capsule_pair", "mesh_pair", "tbt_pair", "engine_name", "overlapping", "throw", "engaged", "bounce"]
 
 STREAM = 2
 # The rule registries' words, which the config declaration offers (model.bounce, model.trap, model.crossing).
@@ -208,7 +211,85 @@ def capsule_pair(particle: Particle, crossing: str = "centreline") -> kt.Pair:
     _, _, _, _, reach_f, reach_b, rule, radius_f, radius_b = net_kernel_arrays(particle, particle, crossing)
     rho = 2.0 * body.radius
     return kt.Pair(body, body, rho, 2.0 * body.bounding, pair_thresholds(body.segs, body.segs, rho), reach_f, reach_b,
-                   rule, radius_f, radius_b, 1e-9 * body.bounding)
+                   rule, radius_f, radius_b, 1e-9 * body.bounding, Capsules())
+
+
+# Corner-following trap rules: they track a backbone branch's crossing point through the net.
+CORNER_TRAPS = ("corner", "wedged", "sector")
+_MESH_PAIRS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def solid_branches(particle: Particle, crossing: str) -> bool:
+    """Does the mesh engine test the solid itself against the nets (``surface``, or a surface without backbone)?"""
+    return named_rule(CROSSINGS, crossing).name == "surface" or len(particle.edges) == 0
+
+
+def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 32) -> kt.Pair:
+    """The kernel arrays of a pair of copies of any particle on the mesh engine (:mod:`meshstaple._kernels.meshes`).
+
+    The mesh is :func:`meshstaple.mesh.build.build_mesh` at ``segments``
+    (the surface itself for ``kind: mesh``); the branches are the backbone's
+    centrelines for ``crossing: centreline`` on a design with a backbone and
+    the solid otherwise (:func:`solid_branches`). Cached per particle,
+    crossing and segments.
+    """
+    key = (named_rule(CROSSINGS, crossing).name, int(segments))
+    cached = _MESH_PAIRS.setdefault(particle, {})
+    if key in cached:
+        return cached[key]
+    from meshstaple.engine.fcl import MeshBackend, outer_assignment
+
+    model = MeshBackend(segments=segments).prepare(particle)
+    tris = np.ascontiguousarray(model.triangles)
+    body = _body(particle)
+    bounding = max(float(body.bounding), float(np.linalg.norm(tris.reshape(-1, 3), axis=1).max()))
+    body = body._replace(bounding=bounding)
+    solid = solid_branches(particle, crossing)
+    if solid:
+        rule, radius = named_rule(CROSSINGS, "centreline").params(), 0.0
+        nets = body.tris.reshape(-1, 3)
+        reach = bounding + (float(np.linalg.norm(nets, axis=1).max()) if len(nets) else 0.0)
+        reach_f = reach_b = reach
+    else:
+        reach_f, reach_b, rule, radius = net_kernel_arrays(particle, particle, crossing)[4:8]
+    segs = body.segs
+    r_in = r_out = 0.0
+    segment = None
+    if model.chain is not None and len(segs) and len(tris):
+        r_out, segment = outer_assignment(segs, tris)
+        r_in = float(model.r_in)
+    # pieces no longer than the section (or 1/16 of a surface's size) keep the tree local
+    tris, segment = km.subdivide(tris, 2.0 * r_out if r_out > 0 else bounding / 8.0, segment)
+    segment = segment if r_out > 0 else None
+    tree = km.build_tree(tris, segment)
+    tri_segment = (np.ascontiguousarray(segment[tree.order]) if segment is not None
+                   else np.full(len(tree.tris), -1, dtype=np.int64))
+    engine = km.Meshes(tree, tri_segment, km.build_tree(body.tris), solid, r_in, r_out,
+                       pair_thresholds(segs, segs, 2.0 * r_in), pair_thresholds(segs, segs, 2.0 * r_out),
+                       km.GROW * bounding)
+    rho = 2.0 * body.radius
+    pair = kt.Pair(body, body, rho, 2.0 * bounding, pair_thresholds(segs, segs, rho), reach_f, reach_b, rule, radius,
+                   radius, 1e-9 * bounding, engine)
+    cached[key] = pair
+    return pair
+
+
+def engine_name(particle: Particle, backend: str) -> str:
+    """The engine that ``sampling.backend`` picks for the model's pair: ``auto`` is capsule for round designs."""
+    _choice("sampling.backend", backend, BACKENDS)
+    if backend == "auto":
+        return "capsule" if particle.is_round else "mesh"
+    if backend == "capsule" and not particle.is_round:
+        raise InputError("sampling.backend", f"the capsule engine needs round particles; {particle.kind!r} is not "
+                                             "round (use backend 'mesh' or 'auto')")
+    return backend
+
+
+def tbt_pair(particle: Particle, crossing: str = "centreline", backend: str = "auto", segments: int = 32) -> kt.Pair:
+    """The kernel arrays of the pair on the engine ``backend`` picks (:func:`capsule_pair` or :func:`mesh_pair`)."""
+    if engine_name(particle, backend) == "capsule":
+        return capsule_pair(particle, crossing)
+    return mesh_pair(particle, crossing, segments)
 
 
 def _pose(rotation, position):
@@ -377,6 +458,11 @@ class ThrowBounceTangle:
         spherical angles (implementation hypothesis).
     throw_limit : {"none", "r_ex"}
         A throw hits only when contact happens within this distance.
+    backend : {"auto", "capsule", "mesh"}
+        The engine of every stage (``auto``: capsules for round designs,
+        meshes otherwise; see :func:`tbt_pair`).
+    segments : int
+        Sides of the meshes' cylinders and balls (mesh engine).
     """
 
     def __init__(
@@ -392,6 +478,8 @@ class ThrowBounceTangle:
         crossing: str = "centreline",
         placement: str = "area",
         throw_limit: str = "none",
+        backend: str = "auto",
+        segments: int = 32,
     ):
         named_rule(BOUNCES, bounce)
         named_rule(TRAPS, trap)
@@ -406,13 +494,15 @@ class ThrowBounceTangle:
         self.bounce = bounce
         self.bounce_cone = float(bounce_cone)
         self.trap = trap
+        self.backend = _choice("sampling.backend", backend, BACKENDS)
+        self.segments = int(segments)
 
     @classmethod
     def from_spec(cls, model, sampling) -> "ThrowBounceTangle":
         """Build from the config's model and sampling sections."""
         return cls(model.orientation, model.pancake_rule, sampling.directions, model.bounce, model.bounce_cone,
                    model.trap, model.placement_centre, model.weighting, model.crossing, model.placement,
-                   model.throw_limit)
+                   model.throw_limit, sampling.backend, sampling.segments)
 
     def _bounce_rule(self):
         rule = named_rule(BOUNCES, self.bounce)
@@ -420,13 +510,36 @@ class ThrowBounceTangle:
             return rule, rule.params(math.cos(math.radians(self.bounce_cone)))
         return rule, rule.params()
 
+    def check(self, particle: Particle) -> str:
+        """The engine this model runs ``particle`` on, after the checks that need no geometry.
+
+        Raises
+        ------
+        InputError
+            ``sampling.backend``: ``capsule`` for a particle that is not
+            round. ``model.trap``: a corner-following rule (corner, wedged,
+            sector) with the solid as the branch on the mesh engine, which
+            has no branch centreline to follow.
+        """
+        engine = engine_name(particle, self.backend)
+        if engine == "mesh" and self.trap in CORNER_TRAPS and solid_branches(particle, self.crossing):
+            raise InputError("model.trap", f"{self.trap!r} follows a branch's centreline through the net; on the mesh "
+                             "engine the branch of this run is the solid (crossing 'surface' or a surface without "
+                             "backbone): use trap 'blocked'")
+        return engine
+
+    def pair(self, particle: Particle) -> kt.Pair:
+        """The kernel arrays of the pair on this model's engine (:meth:`check` first)."""
+        self.check(particle)
+        return tbt_pair(particle, self.crossing, self.backend, self.segments)
+
     def kernel_arguments(self, particle: Particle, r_ex: float, outputs=("p_v", "p_e", "p_et", "p_t")):
         """The kernel arguments (pair, sampling, director, bounce rule, trap rule) of a run.
 
         What :func:`meshstaple._kernels.tbt.tbt_samples` takes before the
         chunk key and size; ``outputs`` decides which stages run.
         """
-        pair = capsule_pair(particle, self.crossing)
+        pair = self.pair(particle)
         stages = needed_stages([o for o in outputs if o in REGISTRY])
         mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
         bounce_rule, bounce_params = self._bounce_rule()
