@@ -13,6 +13,10 @@ line on stderr:
   code 1 (``--debug`` also prints the traceback);
 * Ctrl-C: exit code 130, finished results kept.
 
+The first run after an install compiles the numba kernels; it says so
+once (``meshstaple: compiling kernels, first run only``) when a compile
+starts, and later runs, which load the kernels from numba's cache, do not.
+
 Warnings raised while a command runs are printed after it, one line each,
 and dropped when it fails (the error line is then the only line).
 """
@@ -26,6 +30,7 @@ import traceback
 import warnings
 
 from meshstaple import __version__
+from meshstaple._kernels.compiling import MESSAGE, announce_compiles
 from meshstaple.errors import InputError, one_line
 
 __all__ = ["main", "build_parser", "COMMANDS"]
@@ -81,6 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(_line(f"meshstaple: error: {exc}"), file=sys.stderr)
         return 2
+    announce_compiles(lambda: print(f"meshstaple: {MESSAGE}", file=sys.stderr, flush=True))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("default")
         try:

@@ -1,0 +1,66 @@
+"""Compile only what the outputs need, and say so exactly when a compile happens."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+from numba.core import event
+
+from meshstaple._kernels.compiling import MESSAGE, _Announcer
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_announcer_speaks_once_at_the_first_compile():
+    said = []
+    listener = _Announcer(lambda: said.append(1))
+    event.register("numba:compile", listener)
+    try:
+        f = numba.njit(lambda x: x + 1)
+        assert said == []  # defining a kernel compiles nothing
+        assert f(1) == 2
+        assert said == [1]
+        assert f(2) == 3  # compiled already
+        g = numba.njit(lambda x: x * 2)
+        assert g(2.0) == 4.0  # a second compile: still one line
+        assert said == [1]
+    finally:
+        event.unregister("numba:compile", listener)
+
+
+# A V_ex-only run in a fresh process: which kernels exist afterwards, and was the line printed exactly
+# when numba compiled something (cold or warm cache, whichever the suite left)?
+_VEX_ONLY = """
+import contextlib, io, json, sys
+from numba.core import event
+from numba.core.registry import CPUDispatcher
+compiles = []
+class Count(event.Listener):
+    def on_start(self, ev): compiles.append(ev.data["dispatcher"].py_func.__qualname__)
+    def on_end(self, ev): pass
+event.register("numba:compile", Count())
+from meshstaple.cli import main
+err = io.StringIO()
+with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+    code = main(["run", sys.argv[1], "--set", "model.outputs=[v_ex, phi]", "--set", "sampling.samples=4096"])
+import importlib
+compiled = []
+for name in ("tbt", "traps", "bounces", "toi", "nets", "crossings"):
+    mod = importlib.import_module("meshstaple._kernels." + name)
+    for attr, obj in vars(mod).items():
+        if isinstance(obj, CPUDispatcher) and obj.signatures:
+            compiled.append(name + "." + attr)
+print(json.dumps({"code": code, "stderr": err.getvalue(), "compiles": len(compiles), "tbt_compiled": compiled}))
+"""
+
+
+def test_vex_alone_compiles_no_tbt_kernel_and_announces_exactly_its_compiles():
+    out = subprocess.run([sys.executable, "-c", _VEX_ONLY, str(ROOT / "configs/standard_staple.yaml")],
+                         capture_output=True, text=True, check=True, cwd=ROOT)
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["code"] == 0
+    assert res["tbt_compiled"] == []
+    lines = [ln for ln in res["stderr"].splitlines() if MESSAGE in ln]
+    assert len(lines) == (1 if res["compiles"] else 0)
