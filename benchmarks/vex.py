@@ -99,7 +99,7 @@ def main() -> None:
     print(f"load average at start: {os.getloadavg()[0]:.1f}\n")
     print("| θ | estimator | target rse | reached rse | samples | wall [s] | FoM 1/(rse² t) | FoM / yardstick |")
     print("|---|---|---|---|---|---|---|---|")
-    budget = Budget(target_rse=TARGET, time_budget=60.0)
+    budget = Budget(samples=2**40, target_rse=TARGET, time_budget=60.0)  # no sample cap
     for angle in (90.0, 60.0):
         p = staple(angle=angle)
         for est in ("rqmc", "union"):

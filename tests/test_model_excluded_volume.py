@@ -122,9 +122,12 @@ def test_target_rse_and_time_budget():
     p = staple()
     r = ExcludedVolume().run(p, seed=1, budget=Budget(target_rse=1e-3, chunk=8192))
     assert r.stats.stop == "target_rse" and r.stats.target_met and r.v_ex.rse <= 1e-3
-    r = ExcludedVolume(estimator="plain").run(p, seed=1, budget=Budget(target_rse=1e-6, time_budget=0.5, chunk=8192))
+    r = ExcludedVolume(estimator="plain").run(p, seed=1, budget=Budget(2**40, 1e-6, 0.5, 8192))
     assert r.stats.stop == "time_budget" and r.stats.target_met is False
     assert r.stats.wall_s < 5
+    # samples caps a run with a target: it stops there, target not met
+    r = ExcludedVolume(estimator="plain").run(p, seed=1, budget=Budget(samples=20000, target_rse=1e-6, chunk=8192))
+    assert (r.stats.stop, r.stats.target_met, r.v_ex.n_samples) == ("samples", False, 20000)
 
 
 @pytest.mark.parametrize("kwargs", [dict(diameter=1e-4), dict(leg=3.0, angle=100), dict(angle=0.5, leg=0.4),

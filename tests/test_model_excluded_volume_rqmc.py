@@ -170,10 +170,13 @@ def test_target_rse_and_time_budget():
     r = ExcludedVolume(estimator="rqmc").run(p, seed=1, budget=Budget(target_rse=5e-4))
     assert r.stats.stop == "target_rse" and r.stats.target_met and r.v_ex.rse <= 5e-4
     assert r.v_ex.n_samples % (R * P) == 0
-    r = ExcludedVolume(estimator="rqmc").run(p, seed=1, budget=Budget(target_rse=1e-7, time_budget=0.3))
+    r = ExcludedVolume(estimator="rqmc").run(p, seed=1, budget=Budget(samples=2**40, target_rse=1e-7, time_budget=0.3))
     assert r.stats.stop == "time_budget" and r.stats.target_met is False
     assert r.v_ex.rse > 1e-7 and np.isfinite(r.v_ex.value) and r.v_ex.stderr > 0
     assert r.stats.wall_s < 3
+    # samples caps a run with a target: it stops there, target not met
+    r = ExcludedVolume(estimator="rqmc").run(p, seed=1, budget=Budget(samples=100 * R * P, target_rse=1e-7))
+    assert (r.stats.stop, r.stats.target_met, r.v_ex.n_samples) == ("samples", False, 100 * R * P)
 
 
 def test_same_seed_same_numbers_whatever_the_threads():

@@ -151,6 +151,19 @@ def test_pipeline_target_holds_for_every_requested_output():
     assert res.stages["v_ex"].stop == "target_rse" and res.stages["tbt"].stop == "target_rse"
 
 
+def test_pipeline_samples_cap_a_target_and_the_run_says_so():
+    from meshstaple.config import Config, ModelSpec, SamplingSpec
+    from meshstaple.model.pipeline import run_particle
+
+    cfg = Config(model=ModelSpec(outputs=("v_ex", "phi", "phi_t")),
+                 sampling=SamplingSpec(samples=4096, target_rse=1e-4, seed=2, tbt_chunk=1024))
+    res = run_particle(staple(angle=60), cfg)
+    tbt = res.stages["tbt"]
+    assert (tbt.samples, tbt.stop, tbt.target_met) == (4096, "samples", False)
+    assert any(n.startswith("tbt: sample cap of 4096") for n in res.notes), res.notes
+    assert any(n.startswith("v_ex: sample cap of 4096") for n in res.notes), res.notes
+
+
 @pytest.mark.parametrize("kwargs", [dict(angle=0.5, leg=0.4), dict(angle=179.9), dict(leg=1e-3), dict(leg=3.0, angle=100),
                                     dict(diameter=1e-4), dict(diameter=0.3), dict(twist=360)])
 def test_extreme_designs_run_the_full_model(kwargs):

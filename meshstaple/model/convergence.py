@@ -160,8 +160,8 @@ def convergence_report(
         ev = ExcludedVolume(estimator=est, orientation=model.orientation, pancake_rule=model.pancake_rule,
                             sampling_radius=model.sampling_radius, backend=backend, segments=n or 32)
         ev.run(particle, seed=sampling.seed, budget=Budget(samples=1024, chunk=1024))  # compile outside the trace
-        ev.run(particle, seed=sampling.seed, budget=Budget(target_rse=1e-12, time_budget=budget,
-                                                           chunk=min(sampling.chunk, 8192)), observer=observe)
+        ev.run(particle, seed=sampling.seed, budget=Budget(2**53, 1e-12, budget, min(sampling.chunk, 8192)),
+               observer=observe)  # no sample cap: the time budget ends the trace
         curves.append(curve)
     exact = exact_v_ex(particle, model.orientation)
     capsule = [c for c in curves if c.backend == "capsule" and c.values]

@@ -4,8 +4,9 @@
 of a fixed size; chunk c uses the key of the SeedSequence child (stream, c)
 of the run's seed. A run therefore gives the same numbers for the same seed,
 chunk size and sample count on any number of threads or processes. Runs stop
-at a fixed sample count, at a target relative standard error, or when a time
-budget is spent, whichever comes first (checked between chunks).
+at a fixed sample count (the cap when a target is set), at a target relative
+standard error, or when a time budget is spent, whichever comes first
+(checked between chunks).
 
 :func:`run_scrambles` (randomised quasi-Monte Carlo): R independently
 scrambled Sobol sequences, scramble r drawn from the SeedSequence child
@@ -46,7 +47,9 @@ class Budget:
     Attributes
     ----------
     samples : int
-        Sample count when no ``target_rse`` is set.
+        Sample count when no ``target_rse`` is set, and the cap when one is:
+        a run that reaches it first stops with ``stop == "samples"`` and
+        ``target_met`` False.
     target_rse : float, optional
         Stop once every tracked estimate has this relative standard error.
     time_budget : float, optional
@@ -126,12 +129,10 @@ def run_chunks(
     stop = "samples"
     target_met = None
     while True:
-        if budget.target_rse is None:
-            n = min(budget.chunk, budget.samples - acc.n)
-            if n <= 0:
-                break
-        else:
-            n = budget.chunk
+        n = min(budget.chunk, budget.samples - acc.n)
+        if n <= 0:
+            target_met = False if budget.target_rse is not None else None
+            break
         acc.add(kernel(chunk_key(seed, chunk, stream), n))
         chunk += 1
         current = rse(acc) if rse is not None else math.nan
@@ -233,9 +234,9 @@ def run_scrambles(
         Dimensions of a point.
     seed : int
     budget : Budget
-        ``samples`` (without ``target_rse``) caps the samples, counted as
-        R x points x ``samples_per_row`` and rounded down to a multiple of
-        R x ``samples_per_row`` (at least one point per scramble).
+        ``samples`` caps the samples (with or without ``target_rse``),
+        counted as R x points x ``samples_per_row`` and rounded down to a
+        multiple of R x ``samples_per_row`` (at least one point per scramble).
         ``target_rse`` and ``time_budget`` stop the run between rounds. With a
         target, a round is shortened to the points that the target needs if
         the error falls as 1/sqrt(n) (at least an eighth of the length so
@@ -262,9 +263,7 @@ def run_scrambles(
         parts = pool.map(lambda g: kernel(columns[g[0]:g[-1] + 1], shifts[g[0]:g[-1] + 1], start, count), groups)
         return np.concatenate(list(parts))
 
-    cap = 2**sobol.DIGITS
-    if budget.target_rse is None:
-        cap = min(cap, max(budget.samples // (scrambles * samples_per_row), 1))
+    cap = min(2**sobol.DIGITS, max(budget.samples // (scrambles * samples_per_row), 1))
     t0 = time.perf_counter()
     stop = "samples"
     target_met = None
@@ -303,5 +302,5 @@ def run_scrambles(
         if pool is not None:
             pool.shutdown()
     if stop == "samples" and budget.target_rse is not None:
-        target_met = False  # the sequences' 2^DIGITS points ran out first
+        target_met = False  # the cap (or the sequences' 2^DIGITS points) came first
     return reps, RunStats(reps.n, seed, time.perf_counter() - t0, stop, target_met)

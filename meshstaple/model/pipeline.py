@@ -92,6 +92,15 @@ def _json_estimate(e: Estimate) -> dict:
     return {"value": e.value, "stderr": e.stderr, "n_samples": e.n_samples}
 
 
+def _missed(stage: str, stats: RunStats, sampling) -> str:
+    """The note of a stage that stopped before ``sampling.target_rse``: which limit came first."""
+    if stats.stop == "time_budget":
+        limit = f"time budget of {sampling.time_budget:g} s"
+    else:
+        limit = f"sample cap of {sampling.samples} (sampling.samples)"
+    return f"{stage}: {limit} ended before target_rse {sampling.target_rse:g}"
+
+
 def run_config(config: Config, progress=None) -> RunResult:
     """Build the config's particle and run :func:`run_particle` on it."""
     particle = build_particle(config.particle, config.base_dir)
@@ -142,7 +151,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     extra = {"v_ex_estimator": vex.estimator, "sampling_radius": vex.sampling_radius}
     samples = vex.stats.samples
     if vex.stats.target_met is False:
-        notes.append(f"v_ex: time budget of {sampling.time_budget:g} s ended before target_rse {sampling.target_rse:g}")
+        notes.append(_missed("v_ex", vex.stats, sampling))
     if stages["throw"]:
         from meshstaple.model.tbt import DIRECTOR_DRAWS, ThrowBounceTangle
 
@@ -177,7 +186,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         if "p_et" in res.probabilities and math.isnan(res.probabilities["p_et"].value):
             notes.append(f"p_et is undefined: no placement of {res.accepted} engaged")
         if res.stats.target_met is False:
-            notes.append(f"tbt: time budget ended before target_rse {sampling.target_rse:g}")
+            notes.append(_missed("tbt", res.stats, sampling))
     results = {k: values[k] for k in outputs}
     return RunResult(
         results=results,
