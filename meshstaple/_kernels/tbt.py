@@ -9,7 +9,8 @@ translations s u. The stages, each a function of the pose:
 2. **placement overlap** (:func:`placement_overlaps`): the capsule overlap
    test of the engine (:func:`~meshstaple._kernels.overlap.chains_overlap`);
 3. **first contact** (:func:`first_contact`): the engine's exact time of
-   impact (:func:`~meshstaple._kernels.toi.chain_impact`), its contact point
+   impact (:func:`~meshstaple._kernels.toi.apart_impact`: the placement
+   test has just shown the pair apart), its contact point
    and normal (:func:`~meshstaple._kernels.toi.impact_contact`);
 4. **engagement** (:func:`engagement`): the engine's net-crossing test
    (:func:`~meshstaple._kernels.nets.pose_engagement`), exact for centreline
@@ -41,7 +42,7 @@ from meshstaple._kernels.nets import pose_engagement
 from meshstaple._kernels.overlap import chains_overlap, matrix9
 from meshstaple._kernels.sampling import haar_rotation, relative_rotation, sphere_direction, uniform, unit_vector
 from meshstaple._kernels.threads import run_ranges
-from meshstaple._kernels.toi import chain_impact, impact_contact
+from meshstaple._kernels.toi import apart_impact, chain_impact, impact_contact
 from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
@@ -239,13 +240,19 @@ def placement_overlaps(pair, r, tx, ty, tz):
 
 
 @nb.njit(inline="always")
-def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit):
+def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit, apart):
     """Stage 3: (s, i, j), the translation along u to first contact and the touching segment pair.
 
     (inf, -1, -1) on a miss or when the contact lies beyond ``limit``.
+    ``apart``: the pose passed the placement test, so its distance is not
+    computed again (:func:`~meshstaple._kernels.toi.apart_impact`).
     """
-    s, i, j = chain_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
-                           tx, ty, tz, ux, uy, uz, pair.rho, pair.reach)
+    if apart:
+        s, i, j = apart_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
+                               tx, ty, tz, ux, uy, uz, pair.rho)
+    else:
+        s, i, j = chain_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
+                               tx, ty, tz, ux, uy, uz, pair.rho, pair.reach)
     if i < 0 or s > limit:
         return np.inf, -1, -1
     return s, i, j
@@ -351,7 +358,7 @@ def _throws(c, key, pair, smp, r, tx, ty, tz, dset, engage, contacts, ints, deta
     j0 = -1
     for j in range(smp.directions.shape[0]):
         ux, uy, uz = _throw_direction(smp, key, c, j, dset)
-        s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+        s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit, True)
         if detail is not None:
             if engage:
                 _throw_row(detail[j], ux, uy, uz, s, a >= 0)
@@ -388,7 +395,7 @@ def _direct(i, c, key, pair, smp, director, r, tx, ty, tz, dset, contacts, ints,
         else:
             cd = np.uint64(director.base) + np.uint64(i) * np.uint64(director.stride) + np.uint64(2 * (k - first))
             ux, uy, uz = unit_vector(uniform(key, cd), uniform(key, cd + np.uint64(1)))
-            s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+            s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit, True)
         if a < 0:
             continue
         if detail is None:
@@ -576,7 +583,7 @@ def throw_distances(pair, rotation, translation, directions, limit):
     out = np.empty(directions.shape[0])
     for j in range(directions.shape[0]):
         u = directions[j]
-        out[j] = first_contact(pair, r, t[0], t[1], t[2], u[0], u[1], u[2], limit)[0]
+        out[j] = first_contact(pair, r, t[0], t[1], t[2], u[0], u[1], u[2], limit, False)[0]
     return out
 
 

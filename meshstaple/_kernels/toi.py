@@ -107,6 +107,16 @@ def chain_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho,
         d2, i, j = chain_min_dist2(segs1, segs2, r, tx, ty, tz, rho * rho)
         if d2 <= rho * rho:
             return 0.0, i, j
+    return apart_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho)
+
+
+@nb.njit(cache=True)
+def apart_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho):
+    """:func:`chain_impact` of chains known to be apart at s = 0 (no contact test at the start pose).
+
+    The throw-bounce-tangle kernels call it on placements that passed the
+    overlap test, which has just computed that distance.
+    """
     best = np.inf
     bi = -1
     bj = -1

@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from meshstaple._kernels.geometry import cross, dot
+from meshstaple._kernels.geometry import cross, dot, ray_sphere
 from meshstaple._kernels.crossings import branch_interval, branch_meets
 from meshstaple._kernels.intervals import pair_interval
 from meshstaple._kernels.overlap import pose_point, pose_segment
@@ -65,7 +65,13 @@ TRAPS = Family("model.trap", trap_holds)
 
 @nb.njit(cache=True)
 def recontact(pair, r, tx, ty, tz, bx, by, bz):
-    """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none."""
+    """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none.
+
+    A pair is skipped when the line misses, or enters no earlier than the
+    best so far, the ball that holds its thickened parallelogram (as in
+    :func:`~meshstaple._kernels.toi.pair_impact`): its interval could not
+    change the answer.
+    """
     one = pair.one.segs
     two = pair.two.segs
     best = np.inf
@@ -75,6 +81,11 @@ def recontact(pair, r, tx, ty, tz, bx, by, bz):
         q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, two[j])
         for i in range(one.shape[0]):
             a = one[i]
+            lo, hi = ray_sphere(bx, by, bz, 0.5 * (a[0, 0] + a[1, 0] - q0x - q1x), 0.5 * (a[0, 1] + a[1, 1] - q0y - q1y),
+                                0.5 * (a[0, 2] + a[1, 2] - q0z - q1z),
+                                pair.one.spheres[i, 3] + pair.two.spheres[j, 3] + pair.rho)
+            if lo > hi or max(lo, 0.0) >= best:
+                continue
             lo, hi = pair_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,
                                    bx, by, bz, pair.rho, pair.tau2[i, j])
             if lo > hi or hi <= pair.eps:
