@@ -16,6 +16,7 @@ LAYERS = [
     ("meshstaple.engine",),
     ("meshstaple.model",),
     ("meshstaple.config",),
+    ("meshstaple.bundle",),
     ("meshstaple.sweep",),
     ("meshstaple.analysis",),
     ("meshstaple.optimize",),

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from meshstaple.config.optimize import OptimizeSpec, read_optimize
+from meshstaple.config.pickup import PickupSpec
 from meshstaple.config.reader import parse_yaml, read_text
 from meshstaple.config.sections import ModelSpec, SamplingSpec
 from meshstaple.config.sweep import SweepSpec, read_sweep
@@ -96,6 +97,7 @@ class Config:
     sampling : SamplingSpec
     sweep : SweepSpec or None
     optimize : OptimizeSpec or None
+    pickup : PickupSpec
     name : str
         The config file's stem (names the default sweep store).
     base_dir : str
@@ -108,6 +110,7 @@ class Config:
                                      doc="samples, seed, engine")
     sweep: SweepSpec | None = section(read_sweep, doc="grid axes (meshstaple sweep)")
     optimize: OptimizeSpec | None = section(read_optimize, doc="design search (meshstaple optimize)")
+    pickup: PickupSpec = section(plain(PickupSpec), PickupSpec, doc="virtual pick-up test (meshstaple pickup)")
     name: str = "config"
     base_dir: str = "."
 

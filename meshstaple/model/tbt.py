@@ -199,16 +199,22 @@ def _body(particle: Particle) -> kt.Body:
                    corner_edges, 0.5 * float(particle.cross_section.a), float(particle.bounding_radius))
 
 
-def capsule_pair(particle: Particle, crossing: str = "centreline") -> kt.Pair:
-    """The kernel arrays of a pair of copies of a round particle (:class:`meshstaple._kernels.tbt.Pair`)."""
-    if not particle.is_round:
-        raise InputError("sampling.backend",
-                         "the throw-bounce-tangle model needs the exact capsule engine (round cross-section)")
-    body = _body(particle)
-    _, _, _, _, reach_f, reach_b, rule, radius_f, radius_b = net_kernel_arrays(particle, particle, crossing)
-    rho = 2.0 * body.radius
-    return kt.Pair(body, body, rho, 2.0 * body.bounding, pair_thresholds(body.segs, body.segs, rho), reach_f, reach_b,
-                   rule, radius_f, radius_b, 1e-9 * body.bounding)
+def capsule_pair(particle: Particle, crossing: str = "centreline", other: Particle | None = None) -> kt.Pair:
+    """The kernel arrays of a pair of round particles (:class:`meshstaple._kernels.tbt.Pair`).
+
+    Particle 1 is ``particle``; particle 2 is ``other``, by default a copy of it.
+    """
+    second = particle if other is None else other
+    for p in (particle, second):
+        if not p.is_round:
+            raise InputError("sampling.backend",
+                             "the throw-bounce-tangle model needs the exact capsule engine (round cross-section)")
+    one = _body(particle)
+    two = one if other is None else _body(second)
+    _, _, _, _, reach_f, reach_b, rule, radius_f, radius_b = net_kernel_arrays(particle, second, crossing)
+    rho = one.radius + two.radius
+    return kt.Pair(one, two, rho, one.bounding + two.bounding, pair_thresholds(one.segs, two.segs, rho), reach_f,
+                   reach_b, rule, radius_f, radius_b, 1e-9 * max(one.bounding, two.bounding))
 
 
 def _pose(rotation, position):
