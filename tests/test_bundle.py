@@ -95,3 +95,38 @@ def test_a_hand_built_chain_is_lifted_whole_and_breaks_below_a_removed_link():
     assert lifted(links).tolist() == [0, 1, 2, 3]
     broken = chain_bundle(4, removed=(1,))  # links 0, 2, 3 remain, as particles 0, 1, 2
     assert lifted(find_links(broken)).tolist() == [0]
+
+
+@pytest.mark.parametrize("setting,key", [("pickup.setle=3", "pickup.setle"), ("pickup.step=2", "pickup.step"),
+                                         ("pickup.tool=fork", "pickup.tool"), ("pickup.particles=0", "pickup.particles")])
+def test_bad_pickup_keys_exit_2_naming_the_key(tmp_path, capsys, setting, key):
+    from meshstaple.cli import main
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("particle: {kind: staple, angle: 60}\n")
+    assert main(["pickup", str(cfg), "--set", setting, "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"meshstaple: error: {key}:")
+    assert not (tmp_path / "out").exists()
+
+
+def test_pickup_command_writes_json_picture_scene_and_resumes(tmp_path, capsys):
+    import json
+
+    from meshstaple.cli import main
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("particle: {kind: staple, angle: 60}\n"
+                   "pickup: {particles: 12, bundles: 2, container_diameter: 2.0, settle: 5, sweeps: 2}\n")
+    out = tmp_path / "out"
+    assert main(["pickup", str(cfg), "-o", str(out)]) == 0
+    data = json.loads((out / "pickup.json").read_text())
+    assert data["fraction"]["n"] == 2 and data["fraction"]["stderr"] is not None
+    assert [b["index"] for b in data["bundles"]] == [0, 1]
+    assert data["min_gap_l"] > 0
+    assert (out / "bundle.png").stat().st_size > 0 and (out / "bundle.ply").stat().st_size > 0
+    first = (out / "bundles" / "bundle_0.json").read_text()
+    assert main(["pickup", str(cfg), "-o", str(out), "--bundles", "3"]) == 0  # resumes: bundles 0, 1 kept
+    assert (out / "bundles" / "bundle_0.json").read_text() == first
+    again = json.loads((out / "pickup.json").read_text())
+    assert again["bundles"][:2] == data["bundles"] and len(again["bundles"]) == 3

@@ -54,6 +54,11 @@ class Tool:
         return (np.ascontiguousarray(np.concatenate([segs, self.handle[None]])),
                 np.concatenate([radii, [self.handle_radius]]))
 
+    def handle_below(self, top: float) -> np.ndarray:
+        """The handle's axis cut at height ``top`` (for pictures of a bundle whose surface is below it)."""
+        a, b = self.handle
+        return np.array([a, [b[0], b[1], max(a[2], min(b[2], top))]])
+
     @property
     def top(self) -> float:
         """Highest point of the staples (not the handle) [length]."""

@@ -30,7 +30,7 @@ from meshstaple.errors import InputError, one_line
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
-COMMANDS = ("run", "export", "show", "convergence", "sweep", "results", "plot", "optimize")
+COMMANDS = ("run", "export", "show", "convergence", "sweep", "results", "plot", "optimize", "pickup")
 
 _REPORT = (f"this is a bug in meshstaple {__version__}; please report it with this line, the command and its "
            "config (rerun with --debug for the traceback)")
