@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from meshstaple.errors import InputError
 
-__all__ = ["with_config", "progress_bar", "print_optimum"]
+__all__ = ["with_config", "progress_bar", "print_optimum", "output_folder"]
 
 
 def with_config(parser):
@@ -15,6 +16,12 @@ def with_config(parser):
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key, e.g. particle.angle=60 (repeatable)")
     return parser
+
+
+def output_folder(path, flag: str = "-o") -> None:
+    """Refuse an output folder that is an existing file (its figures would be written into nothing)."""
+    if path is not None and Path(path).exists() and not Path(path).is_dir():
+        raise InputError(flag, f"{path} is a file; {flag} names the folder the files are written to")
 
 
 def progress_bar(description: str):

@@ -9,7 +9,7 @@ the trials CSV, the optimum as JSON and the figures into DIR (default
 
 from __future__ import annotations
 
-from meshstaple.cli.common import with_config
+from meshstaple.cli.common import output_folder, with_config
 from meshstaple.cli.sweep import MAX_WORKERS
 from meshstaple.schema import Count, Length
 
@@ -19,17 +19,20 @@ __all__ = ["register"]
 def optimize(args) -> int:
     from meshstaple.config import load_config
     from meshstaple.optimize.run import default_output, run_optimize
+    from meshstaple.optimize.study import default_store, store_errors
     from meshstaple.plots.optimize import plot_store
 
     Length(unit="mm")("--scale", args.scale)
     for flag, value in (("--workers", args.workers), ("--dask-local", args.dask_local)):
         if value is not None:
             Count(1, MAX_WORKERS, "processes on one machine")(flag, value)
+    output_folder(args.output)
     cfg = load_config(args.config, args.set)
-    report = run_optimize(cfg, args.store, args.output, workers=args.workers, scheduler=args.scheduler,
-                          dask_local=args.dask_local, scale=args.scale, log=print)
-    print(report.describe())
-    written = report.written + plot_store(report.store, args.output or default_output(cfg))
+    with store_errors(args.store or default_store(cfg)):
+        report = run_optimize(cfg, args.store, args.output, workers=args.workers, scheduler=args.scheduler,
+                              dask_local=args.dask_local, scale=args.scale, log=print)
+        print(report.describe())
+        written = report.written + plot_store(report.store, args.output or default_output(cfg))
     for path in written:
         print(f"wrote {path}")
     return 0

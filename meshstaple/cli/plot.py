@@ -5,18 +5,22 @@ from __future__ import annotations
 
 import sys
 
+from meshstaple.cli.common import output_folder
+
 __all__ = ["register"]
 
 
 def plot(args) -> int:
-    from meshstaple.optimize.study import is_optuna_store
+    from meshstaple.optimize.study import is_optuna_store, store_errors
     from meshstaple.plots.optimize import plot_store
     from meshstaple.plots.paper import plot_stores
 
+    output_folder(args.output)
     studies = [s for s in args.stores if is_optuna_store(s)]
     written = plot_stores([s for s in args.stores if s not in studies], args.output)
     for store in studies:
-        written += plot_store(store, args.output)
+        with store_errors(store):
+            written += plot_store(store, args.output)
     for path in written:
         print(f"wrote {path}")
     if not written:

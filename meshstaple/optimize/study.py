@@ -46,6 +46,7 @@ import json
 import os
 import socket
 import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,7 +54,7 @@ import numpy as np
 
 from meshstaple.errors import InputError
 
-__all__ = ["STUDY_NAME", "TrialRecord", "default_store", "open_study", "make_sampler", "records", "driver_id",
+__all__ = ["STUDY_NAME", "TrialRecord", "store_errors", "default_store", "open_study", "make_sampler", "records", "driver_id",
            "is_optuna_store", "load_problem"]
 
 STUDY_NAME = "meshstaple"
@@ -73,7 +74,8 @@ def driver_id() -> str:
 def _quiet_optuna():
     import optuna
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    # ERROR: Optuna's warnings are log lines, not Python warnings (a broken store logs SQL before failing)
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     return optuna
 
@@ -93,6 +95,31 @@ def _storage(path: Path):
     event.listen(storage.engine, "connect", pragmas)
     storage.engine.dispose()  # later connections get the pragmas
     return storage
+
+
+@contextmanager
+def store_errors(path):
+    """The errors of a foreign or corrupt Optuna store as one :class:`InputError` naming it.
+
+    Optuna reads its SQLite file through SQLAlchemy, lazily: a broken table
+    may surface at any read, so the commands that read a store run inside
+    this guard.
+    """
+    import sqlite3
+
+    from optuna.exceptions import StorageInternalError
+    from sqlalchemy.exc import SQLAlchemyError
+
+    try:
+        yield
+    except (SQLAlchemyError, sqlite3.DatabaseError, StorageInternalError) as exc:
+        cause = getattr(exc, "orig", None) or exc.__cause__ or exc.__context__ or exc
+        first = str(getattr(cause, "orig", None) or cause).splitlines()[0]
+        raise InputError(str(path), f"not a meshstaple Optuna store, or a corrupt one: {first}") from None
+    except RuntimeError as exc:  # Optuna's check of its table schema's version
+        if "schema" not in str(exc):
+            raise
+        raise InputError(str(path), f"an Optuna store of another schema: {str(exc).splitlines()[0]}") from None
 
 
 def is_optuna_store(path) -> bool:
@@ -136,21 +163,24 @@ def open_study(config, path: str | Path):
     path = Path(path)
     if path.exists() and not is_optuna_store(path):
         raise InputError(str(path), "is not an Optuna store (a sweep store? pass another --store)")
+    if path.is_dir():
+        raise InputError(str(path), "is a folder; a store is one SQLite file")
     path.parent.mkdir(parents=True, exist_ok=True)
     spec = config.optimize
-    study = optuna.create_study(storage=_storage(path), study_name=STUDY_NAME, load_if_exists=True,
-                                direction=spec.direction)
-    problem = _problem(config)
-    stored = study.user_attrs.get(PROBLEM)
-    if stored is None:
-        study.set_user_attr(PROBLEM, problem)
-        study.set_user_attr("meshstaple.name", config.name)
-    elif stored != problem:
-        changed = sorted(k for k in set(stored) | set(problem) if stored.get(k) != problem.get(k))
-        raise InputError("--store", f"{path} holds another search (its {', '.join(changed)} differ); "
-                                    "pass another --store or delete it")
-    study.set_user_attr("meshstaple.config", json.loads(json.dumps(
-        {**config.to_raw(), "optimize": _spec_raw(spec)}, default=list)))
+    with store_errors(path):
+        study = optuna.create_study(storage=_storage(path), study_name=STUDY_NAME, load_if_exists=True,
+                                    direction=spec.direction)
+        problem = _problem(config)
+        stored = study.user_attrs.get(PROBLEM)
+        if stored is None:
+            study.set_user_attr(PROBLEM, problem)
+            study.set_user_attr("meshstaple.name", config.name)
+        elif stored != problem:
+            changed = sorted(k for k in set(stored) | set(problem) if stored.get(k) != problem.get(k))
+            raise InputError("--store", f"{path} holds another search (its {', '.join(changed)} differ); "
+                                        "pass another --store or delete it")
+        study.set_user_attr("meshstaple.config", json.loads(json.dumps(
+            {**config.to_raw(), "optimize": _spec_raw(spec)}, default=list)))
     return study
 
 
@@ -167,11 +197,12 @@ def load_problem(path: str | Path) -> tuple:
     optuna = _quiet_optuna()
     if not is_optuna_store(path):
         raise InputError(str(path), "is not an Optuna store")
-    try:
-        study = optuna.load_study(study_name=STUDY_NAME, storage=_storage(Path(path)))
-    except KeyError:
-        raise InputError(str(path), f"holds no meshstaple study ({STUDY_NAME!r})") from None
-    return study, study.user_attrs.get("meshstaple.config", {})
+    with store_errors(path):
+        try:
+            study = optuna.load_study(study_name=STUDY_NAME, storage=_storage(Path(path)))
+        except KeyError:
+            raise InputError(str(path), f"holds no meshstaple study ({STUDY_NAME!r})") from None
+        return study, study.user_attrs.get("meshstaple.config", {})
 
 
 def sampler_seed(base_seed: int, n_trials: int) -> int:

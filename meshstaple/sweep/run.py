@@ -20,7 +20,9 @@ whichever executor ran them, in whatever order.
 
 The driver alone writes the store, one transaction per finished design, as
 results arrive. Designs already in the store (same config hash) are not run
-again, so a killed sweep resumes where it stopped. On Ctrl-C the queued
+again, so a killed sweep resumes where it stopped; a design is looked up
+again just before it is queued, so two sweeps on one store share the work
+(a design both started is stored once). On Ctrl-C the queued
 designs are cancelled, the workers are stopped (the designs they were
 running are lost, nothing partial is written) and ``KeyboardInterrupt``
 propagates with every finished row kept.
@@ -190,7 +192,7 @@ class _Dask:
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, ValueError, TypeError) as exc:  # unreachable, or not an address
                 raise InputError("--scheduler", f"cannot reach {scheduler}: {exc}") from None
             self.name = f"Dask scheduler {scheduler}"
         else:
@@ -221,9 +223,12 @@ class _Dask:
             self.cluster.close()
 
 
-def results(pool, designs):
+def results(pool, designs, skip=None):
     """Run designs on an executor: yields (design, outcome) as they finish,
-    keeping at most ``pool.window`` designs queued."""
+    keeping at most ``pool.window`` designs queued.
+
+    ``skip(design) -> bool``, asked just before a design is queued, drops it
+    (a design another sweep has stored meanwhile)."""
     todo = iter(designs)
     pending = {}
     while True:
@@ -231,6 +236,8 @@ def results(pool, designs):
             d = next(todo, None)
             if d is None:
                 break
+            if skip is not None and skip(d):
+                continue
             pending[pool.submit(d.config, d.key)] = d
         if not pending:
             return
@@ -260,6 +267,9 @@ class SweepReport:
         Designs whose run raised (values, traceback).
     executor : str
     wall_s : float
+    stored : int, optional
+        Designs of the grid in the store when the sweep ended (with those
+        another sweep on the same store wrote).
     """
 
     store: Path
@@ -270,6 +280,7 @@ class SweepReport:
     failed: list = field(default_factory=list)
     executor: str = ""
     wall_s: float = 0.0
+    stored: int | None = None
 
     @property
     def todo(self) -> int:
@@ -288,7 +299,8 @@ class SweepReport:
     def summary(self) -> str:
         rate = self.ran / self.wall_s if self.wall_s > 0 else 0.0
         lines = [f"stored {self.ran} designs in {self.wall_s:.1f} s ({rate:.3g}/s); "
-                 f"{self.already + self.ran} of {len(self.grid.designs)} in {self.store}"]
+                 f"{self.already + self.ran if self.stored is None else self.stored} of {len(self.grid.designs)} "
+                 f"in {self.store}"]
         for title, items in (("rejected by the particle factory", list(self.grid.rejected) + self.rejected),
                              ("failed", self.failed)):
             if items:
@@ -382,10 +394,12 @@ def run_sweep(
     """
     from tqdm import tqdm
 
-    report = plan_sweep(config, store)
-    with Store(report.store) as st:
+    path = Path(store) if store is not None else default_store(config)
+    grid = expand(config)
+    with Store(path) as st:  # made (or found) before anything is read: another sweep may be making it
         done = st.finished()
-        todo = [d for d in report.grid.designs if d.key not in done]
+        todo = [d for d in grid.designs if d.key not in done]
+        report = SweepReport(path, grid, already=len(grid.designs) - len(todo))
         st.set_meta(
             name=config.name,
             grid=json.dumps([k for k, _ in report.grid.axes]),
@@ -402,7 +416,7 @@ def run_sweep(
                    smoothing=0.05)
         abort = True
         try:
-            for design, outcome in results(pool, todo):
+            for design, outcome in results(pool, todo, skip=lambda d: st.has(d.key)):
                 values = dict(design.values)
                 if "rejected" in outcome:
                     report.rejected.append((values, outcome["rejected"]))
@@ -419,4 +433,5 @@ def run_sweep(
             bar.close()
             pool.close(abort)
             report.wall_s = time.perf_counter() - t0
+        report.stored = len({d.key for d in report.grid.designs} & st.finished())
     return report

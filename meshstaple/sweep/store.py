@@ -1,9 +1,11 @@
 """An embedded SQLite store of sweep results: one row per finished design.
 
-The store is one SQLite file in WAL mode, written by one process (the
-sweep's driver) with one transaction per finished design, so a sweep killed
-at any moment (even by SIGKILL) keeps every row it reported as finished and
-resumes by skipping the designs already stored.
+The store is one SQLite file in WAL mode, written by each sweep's driver
+with one transaction per finished design, so a sweep killed at any moment
+(even by SIGKILL) keeps every row it reported as finished and resumes by
+skipping the designs already stored. Two sweeps may write one store at
+once: each skips what the other has stored, and a design both ran is
+stored once.
 
 Schema
 ------
@@ -137,26 +139,50 @@ class Store:
         Create the file (and its folder) if missing; otherwise a missing or
         unreadable file raises :class:`InputError`.
 
+    Several processes may write one store at once (two sweeps of one
+    config, on one host or on a shared file system whose locks SQLite
+    trusts, see docs/sweeps.md): the schema is made and widened inside
+    write transactions, and a design is stored once (its config hash is the
+    primary key; a second copy is ignored).
+
+    A file that is not SQLite, an SQLite file of another schema, or a
+    corrupt store raises :class:`InputError` naming the path, whichever
+    method meets it first.
+
     Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(self, path: str | Path, create: bool = True):
         self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(str(self.path), "is a folder; a store is one SQLite file (e.g. results/name.sqlite)")
         if not create and not self.path.is_file():
             raise InputError(str(self.path), "no such store (run meshstaple sweep first)")
         if create:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-        try:
+        self._db = None
+        with self._guard():
             self._db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=FULL")
             if create:
                 self._create()
             self._columns = self._read_columns()
+        missing = [n for n, _ in FIXED_COLUMNS if n not in self._columns]
+        if missing:
+            self.close()
+            what = "no designs table" if not self._columns else f"its designs table has no {', '.join(missing[:3])}"
+            raise InputError(str(self.path), f"not a meshstaple store: {what}")
+
+    @contextmanager
+    def _guard(self):
+        """SQLite's errors on this file as one :class:`InputError` naming it."""
+        try:
+            yield
         except sqlite3.DatabaseError as exc:
-            raise InputError(str(self.path), f"not a meshstaple store: {exc}") from None
-        if not self._columns:
-            raise InputError(str(self.path), "not a meshstaple store: no designs table")
+            if self._db is not None and isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc):
+                raise InputError(str(self.path), f"the store stayed locked by another process: {exc}") from None
+            raise InputError(str(self.path), f"not a meshstaple store, or a corrupt one: {exc}") from None
 
     # -- schema ----------------------------------------------------------------
 
@@ -172,19 +198,23 @@ class Store:
 
     @contextmanager
     def _transaction(self):
-        self._db.execute("BEGIN IMMEDIATE")
-        try:
-            yield
-        except BaseException:
-            self._db.execute("ROLLBACK")
-            raise
-        self._db.execute("COMMIT")
+        """A write transaction: the store's write lock is held from its start (another writer waits)."""
+        with self._guard():
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                yield
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
 
     # -- writing ---------------------------------------------------------------
 
     def add(self, row: dict[str, Any]) -> None:
-        """Write one finished design in its own transaction (new columns added)."""
+        """Write one finished design in its own transaction (new columns added; a stored design is kept)."""
         with self._transaction():
+            if any(name not in self._columns for name in row):
+                self._columns = self._read_columns()  # another writer may have added them since
             for name, value in row.items():
                 if name not in self._columns:
                     self._db.execute(f"ALTER TABLE designs ADD COLUMN {_quote(name)} {_sql_type(value)}")
@@ -206,23 +236,35 @@ class Store:
         return list(self._columns)
 
     def meta(self) -> dict[str, str]:
-        try:
-            return dict(self._db.execute("SELECT key, value FROM meta"))
-        except sqlite3.OperationalError:
-            return {}
+        with self._guard():
+            try:
+                return dict(self._db.execute("SELECT key, value FROM meta"))
+            except sqlite3.OperationalError as exc:
+                if "no such table" in str(exc):
+                    return {}
+                raise
 
     def finished(self) -> set[str]:
         """The config hashes already stored."""
-        return {r[0] for r in self._db.execute("SELECT config_hash FROM designs")}
+        with self._guard():
+            return {r[0] for r in self._db.execute("SELECT config_hash FROM designs")}
+
+    def has(self, config_hash: str) -> bool:
+        """Whether a design is stored (by this process or another)."""
+        with self._guard():
+            return self._db.execute("SELECT 1 FROM designs WHERE config_hash = ?", (config_hash,)).fetchone() is not None
 
     def __len__(self) -> int:
-        return self._db.execute("SELECT COUNT(*) FROM designs").fetchone()[0]
+        with self._guard():
+            return self._db.execute("SELECT COUNT(*) FROM designs").fetchone()[0]
 
     def rows(self) -> list[dict[str, Any]]:
         """All rows as dicts, in design order."""
-        cur = self._db.execute("SELECT * FROM designs ORDER BY design_index, config_hash")
-        names = [d[0] for d in cur.description]
-        return [dict(zip(names, r)) for r in cur]
+        with self._guard():
+            self._columns = self._read_columns()
+            cur = self._db.execute("SELECT * FROM designs ORDER BY design_index, config_hash")
+            names = [d[0] for d in cur.description]
+            return [dict(zip(names, r)) for r in cur]
 
     def outputs(self) -> list[str]:
         """Output names present in the store, in column order."""
@@ -230,7 +272,18 @@ class Store:
                 if c.endswith("_stderr") and c[: -len("_stderr")] in self._columns]
 
     def to_csv(self, path: str | Path) -> int:
-        """Write every row to a CSV file (header = column names); returns the row count."""
+        """Write every row to a CSV file (header = column names); returns the row count.
+
+        Raises
+        ------
+        InputError
+            Keyed by ``path``: a folder, or a file in a folder that does not exist.
+        """
+        path = Path(path)
+        if path.is_dir():
+            raise InputError(str(path), "is a folder; give the CSV file's name")
+        if not path.parent.is_dir():
+            raise InputError(str(path), f"folder {path.parent} does not exist")
         rows = self.rows()
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
@@ -240,7 +293,9 @@ class Store:
         return len(rows)
 
     def close(self) -> None:
-        self._db.close()
+        if self._db is not None:
+            self._db.close()
+            self._db = None
 
     def __enter__(self) -> "Store":
         return self
