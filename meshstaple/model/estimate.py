@@ -56,7 +56,8 @@ class RunStats:
     wall_s : float
         Wall time [s].
     stop : str
-        Why it stopped: ``samples``, ``target_rse`` or ``time_budget``.
+        Why it stopped: ``samples``, ``target_rse``, ``time_budget`` or
+        ``unreachable`` (the target cannot be met, see the run's notes).
     target_met : bool or None
         Whether ``target_rse`` was reached (None when no target was set).
     """

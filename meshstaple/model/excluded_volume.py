@@ -347,13 +347,21 @@ def _fixed_total(s1, s2, rho, R) -> float:
 
 
 def packing_density(v_ex: Estimate, packing_constant: float, reference_length: float) -> Estimate:
-    r"""Volumetric particle density per :math:`l^3`, Eq. (3): :math:`\phi = C l^3 / V_{ex}`."""
+    r"""Volumetric particle density per :math:`l^3`, Eq. (3): :math:`\phi = C l^3 / V_{ex}`.
+
+    Infinite, with an undefined standard error, when no V_ex sample hit (an
+    estimate of 0: too few samples for the design).
+    """
+    if v_ex.value <= 0:
+        return Estimate(math.inf, math.nan, v_ex.n_samples)
     value = packing_constant * reference_length**3 / v_ex.value
     return Estimate(value, value * v_ex.rse, v_ex.n_samples)
 
 
 def packing_fraction(v_ex: Estimate, packing_constant: float, particle_volume: float) -> Estimate:
-    r"""Packing fraction, Eq. (2): :math:`PF = C V_p / V_{ex}` (V_p exact)."""
+    r"""Packing fraction, Eq. (2): :math:`PF = C V_p / V_{ex}` (V_p exact); infinite when V_ex is estimated 0."""
+    if v_ex.value <= 0:
+        return Estimate(math.inf, math.nan, v_ex.n_samples)
     value = packing_constant * particle_volume / v_ex.value
     return Estimate(value, value * v_ex.rse, v_ex.n_samples)
 

@@ -35,6 +35,7 @@ from meshstaple.model.estimate import RunStats
 __all__ = ["Budget", "Accumulator", "run_chunks", "Replicates", "run_scrambles"]
 
 MIN_CHUNKS_FOR_TARGET = 4
+DEFAULT_SAMPLES = 200000
 SCRAMBLES = 0x5C  # spawn-key tag of the scrambles, apart from the chunk keys (stream, c)
 FIRST_ROWS = 32  # points of each scramble in the first round of run_scrambles
 
@@ -45,8 +46,10 @@ class Budget:
 
     Attributes
     ----------
-    samples : int
-        Sample count when no ``target_rse`` is set.
+    samples : int, optional
+        Sample count; with ``target_rse`` or ``time_budget``, the cap (a run
+        that reaches it before its target stops with ``target_met`` False).
+        Unset: :data:`DEFAULT_SAMPLES` without a target, no cap with one.
     target_rse : float, optional
         Stop once every tracked estimate has this relative standard error.
     time_budget : float, optional
@@ -55,10 +58,17 @@ class Budget:
         Samples per chunk (part of what makes a run reproducible).
     """
 
-    samples: int = 200000
+    samples: int | None = None
     target_rse: float | None = None
     time_budget: float | None = None
     chunk: int = 65536
+
+    @property
+    def cap(self) -> float:
+        """The most samples the run may draw."""
+        if self.samples is not None:
+            return self.samples
+        return math.inf if self.target_rse is not None else DEFAULT_SAMPLES
 
 
 class Accumulator:
@@ -98,6 +108,7 @@ def run_chunks(
     stream: int = 0,
     progress: Callable[[int, float], None] | None = None,
     observer: Callable[[Accumulator, float], None] | None = None,
+    unreachable: Callable[[Accumulator], bool] | None = None,
 ) -> tuple[Accumulator, RunStats]:
     """Run ``kernel(key, n) -> (n, width)`` over chunks until a stopping rule holds.
 
@@ -119,6 +130,10 @@ def run_chunks(
     observer : callable, optional
         Called after each chunk with (accumulator, seconds elapsed), to trace
         the estimate against run time.
+    unreachable : callable, optional
+        With a target, asked after :data:`MIN_CHUNKS_FOR_TARGET` chunks:
+        True when the samples so far show that the target cannot be met (the
+        run then stops with ``stop="unreachable"``).
     """
     acc = Accumulator(width)
     t0 = time.perf_counter()
@@ -126,12 +141,10 @@ def run_chunks(
     stop = "samples"
     target_met = None
     while True:
-        if budget.target_rse is None:
-            n = min(budget.chunk, budget.samples - acc.n)
-            if n <= 0:
-                break
-        else:
-            n = budget.chunk
+        n = int(min(budget.chunk, budget.cap - acc.n))
+        if n <= 0:
+            target_met = False if budget.target_rse is not None else None
+            break
         acc.add(kernel(chunk_key(seed, chunk, stream), n))
         chunk += 1
         current = rse(acc) if rse is not None else math.nan
@@ -139,9 +152,13 @@ def run_chunks(
             progress(acc.n, current)
         if observer is not None:
             observer(acc, time.perf_counter() - t0)
-        if budget.target_rse is not None and chunk >= MIN_CHUNKS_FOR_TARGET and current <= budget.target_rse:
-            stop, target_met = "target_rse", True
-            break
+        if budget.target_rse is not None and chunk >= MIN_CHUNKS_FOR_TARGET:
+            if current <= budget.target_rse:
+                stop, target_met = "target_rse", True
+                break
+            if unreachable is not None and unreachable(acc):
+                stop, target_met = "unreachable", False
+                break
         if budget.time_budget is not None and time.perf_counter() - t0 >= budget.time_budget:
             stop = "time_budget"
             target_met = False if budget.target_rse is not None else None
@@ -233,7 +250,7 @@ def run_scrambles(
         Dimensions of a point.
     seed : int
     budget : Budget
-        ``samples`` (without ``target_rse``) caps the samples, counted as
+        ``samples`` caps the samples (with a target too), counted as
         R x points x ``samples_per_row`` and rounded down to a multiple of
         R x ``samples_per_row`` (at least one point per scramble).
         ``target_rse`` and ``time_budget`` stop the run between rounds. With a
@@ -262,9 +279,7 @@ def run_scrambles(
         parts = pool.map(lambda g: kernel(columns[g[0]:g[-1] + 1], shifts[g[0]:g[-1] + 1], start, count), groups)
         return np.concatenate(list(parts))
 
-    cap = 2**sobol.DIGITS
-    if budget.target_rse is None:
-        cap = min(cap, max(budget.samples // (scrambles * samples_per_row), 1))
+    cap = int(min(2**sobol.DIGITS, max(budget.cap // (scrambles * samples_per_row), 1)))
     t0 = time.perf_counter()
     stop = "samples"
     target_met = None
@@ -303,5 +318,5 @@ def run_scrambles(
         if pool is not None:
             pool.shutdown()
     if stop == "samples" and budget.target_rse is not None:
-        target_met = False  # the sequences' 2^DIGITS points ran out first
+        target_met = False  # the sample cap (or the sequences' 2^DIGITS points) came first
     return reps, RunStats(reps.n, seed, time.perf_counter() - t0, stop, target_met)

@@ -27,6 +27,7 @@ from meshstaple.model.excluded_volume import (
     packing_fraction,
 )
 from meshstaple.model.montecarlo import Budget
+from meshstaple.model.notes import explain
 from meshstaple.model.outputs import needed_stages
 from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.particle import Particle
@@ -86,10 +87,25 @@ class RunResult:
 
 
 def _json_estimate(e: Estimate) -> dict:
-    """An estimate as JSON; an undefined one (p_et with nothing engaged) is null."""
-    if math.isnan(e.value):
-        return {"value": None, "stderr": None, "n_samples": e.n_samples}
-    return {"value": e.value, "stderr": e.stderr, "n_samples": e.n_samples}
+    """An estimate as JSON; a value or stderr that is not finite is null (the run's notes say why)."""
+    def number(x):
+        return x if math.isfinite(x) else None
+
+    return {"value": number(e.value), "stderr": number(e.stderr), "n_samples": e.n_samples}
+
+
+def _stop_note(stage: str, stats, sampling) -> list[str]:
+    """Why a stage stopped before its target, if it did."""
+    if stats.target_met is not False:
+        return []
+    target = f"target_rse {sampling.target_rse:g}"
+    if stats.stop == "time_budget":
+        return [f"{stage}: time budget of {sampling.time_budget:g} s ended before {target}"]
+    if stats.stop == "unreachable":
+        return [f"{stage}: stopped after {stats.samples} samples: {target} cannot be met (no placement was "
+                "accepted)"]
+    return [f"{stage}: stopped at the cap sampling.samples = {sampling.samples} before {target} "
+            "(raise sampling.samples to go further)"]
 
 
 def run_config(config: Config, progress=None) -> RunResult:
@@ -141,8 +157,8 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     run_stages: dict[str, RunStats] = {"v_ex": vex.stats}
     extra = {"v_ex_estimator": vex.estimator, "sampling_radius": vex.sampling_radius}
     samples = vex.stats.samples
-    if vex.stats.target_met is False:
-        notes.append(f"v_ex: time budget of {sampling.time_budget:g} s ended before target_rse {sampling.target_rse:g}")
+    notes += _stop_note("v_ex", vex.stats, sampling)
+    accepted = placements = None
     if stages["throw"]:
         from meshstaple.model.tbt import DIRECTOR_DRAWS, ThrowBounceTangle
 
@@ -174,11 +190,11 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
                 notes.append(f"weighting placement: {res.undirected:.2g} of accepted placements found no director "
                              f"in {DIRECTOR_DRAWS} draws (counted with Omega_e/Omega_v = 0; this bounds the bias "
                              f"of <Omega_e/Omega_v>)")
-        if "p_et" in res.probabilities and math.isnan(res.probabilities["p_et"].value):
-            notes.append(f"p_et is undefined: no placement of {res.accepted} engaged")
-        if res.stats.target_met is False:
-            notes.append(f"tbt: time budget ended before target_rse {sampling.target_rse:g}")
+        notes += _stop_note("tbt", res.stats, sampling)
+        accepted, placements = res.accepted, res.stats.samples
     results = {k: values[k] for k in outputs}
+    notes += explain(results, values, accepted=accepted, placements=placements or 0, r_ex=values["r_ex"].value,
+                     backend=vex.backend, segments=sampling.segments, has_nets=bool(particle.nets))
     return RunResult(
         results=results,
         samples=samples,

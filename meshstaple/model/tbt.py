@@ -51,13 +51,15 @@ from meshstaple.model.outputs import REGISTRY, TBT_OUTPUTS, needed_stages
 from meshstaple.particle.particle import Particle
 
 __all__ = ["ThrowBounceTangle", "TBTResult", "Placements", "net_corners", "placement_centre", "ratio_product",
-           "capsule_pair", "overlapping", "throw", "engaged", "bounce"]
+           "capsule_pair", "overlapping", "throw", "engaged", "bounce", "NO_NET_OUTPUTS"]
 
 STREAM = 2
 # The rule registries' words, which the config declaration offers (model.bounce, model.trap, model.crossing).
 BOUNCE = BOUNCES.names
 TRAP = TRAPS.names
 CROSSING = CROSSINGS.names
+# What a particle without catch nets cannot have: it never engages, so p_e = p_t = 0 and p_et is undefined.
+NO_NET_OUTPUTS = ("p_e", "p_et", "p_t")
 # Director draws per placement of the placement weighting (see docs/model.md, Eq. 6).
 DIRECTOR_DRAWS = 256
 ORIENTATIONS = ("isotropic", "pancake", "euler")
@@ -86,7 +88,8 @@ def ratio_product(acc: Accumulator, ratios) -> Estimate:
     -------
     Estimate
         NaN when a denominator mean is 0 and no factor is exactly 0 (then
-        the product is 0: nothing hit, so nothing engaged).
+        the product is 0: nothing hit, so nothing engaged); the standard
+        error is NaN with fewer than two samples.
     """
     col = {name: k for k, name in enumerate(kt.COLUMNS)}
     mean = acc.mean
@@ -100,6 +103,8 @@ def ratio_product(acc: Accumulator, ratios) -> Estimate:
     if any(math.isnan(f) for f in factors):
         return Estimate(math.nan, math.nan, acc.n)
     value = float(np.prod(factors))
+    if acc.n < 2:
+        return Estimate(value, math.nan, acc.n)  # no spread from one sample
     grad = np.zeros(len(kt.COLUMNS))
     for k, (num, den) in enumerate(ratios):
         y = mean[col[den]]
@@ -457,7 +462,11 @@ class ThrowBounceTangle:
             Radius of the placement sphere [length], Eq. 4.
         seed : int
         budget : Budget
-            ``samples`` counts placements, accepted or not.
+            ``samples`` counts placements, accepted or not. A target leaves
+            out the outputs a particle without catch nets cannot have
+            (:data:`NO_NET_OUTPUTS`: nothing engages), and stops as
+            ``unreachable`` when after the first chunks no placement was
+            accepted.
         outputs : tuple of str
             Which of p_v, p_e, p_et, p_t (phi_t needs p_t) to estimate; the
             engagement and bounce stages run only when needed.
@@ -472,11 +481,17 @@ class ThrowBounceTangle:
         def estimates(acc):
             return {o: ratio_product(acc, REGISTRY[o].ratios) for o in wanted}
 
-        def rse(acc):
-            values = [e.rse for e in estimates(acc).values()]
-            return max(values) if values else math.inf
+        never = set(NO_NET_OUTPUTS) if not particle.nets else set()
 
-        acc, stats = run_chunks(kernel, len(kt.COLUMNS), seed, budget, rse=rse, stream=STREAM, progress=progress)
+        def rse(acc):
+            values = [e.rse for o, e in estimates(acc).items() if o not in never]
+            return max(values) if values else 0.0
+
+        def unreachable(acc):
+            return acc.s1[kt.ACCEPTED] == 0  # every placement overlapped: nothing can be estimated
+
+        acc, stats = run_chunks(kernel, len(kt.COLUMNS), seed, budget, rse=rse, stream=STREAM, progress=progress,
+                                unreachable=unreachable)
         mean = acc.mean
         accepted = int(round(acc.s1[kt.ACCEPTED]))
         rejection = 1.0 - accepted / acc.n if acc.n else math.nan
