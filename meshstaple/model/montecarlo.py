@@ -4,9 +4,8 @@
 of a fixed size; chunk c uses the key of the SeedSequence child (stream, c)
 of the run's seed. A run therefore gives the same numbers for the same seed,
 chunk size and sample count on any number of threads or processes. Runs stop
-at a fixed sample count (the cap when a target is set), at a target relative
-standard error, or when a time budget is spent, whichever comes first
-(checked between chunks).
+at a fixed sample count, at a target relative standard error, or when a time
+budget is spent, whichever comes first (checked between chunks).
 
 :func:`run_scrambles` (randomised quasi-Monte Carlo): R independently
 scrambled Sobol sequences, scramble r drawn from the SeedSequence child
@@ -36,6 +35,7 @@ from meshstaple.model.estimate import RunStats
 __all__ = ["Budget", "Accumulator", "run_chunks", "Replicates", "run_scrambles"]
 
 MIN_CHUNKS_FOR_TARGET = 4
+DEFAULT_SAMPLES = 200000
 SCRAMBLES = 0x5C  # spawn-key tag of the scrambles, apart from the chunk keys (stream, c)
 FIRST_ROWS = 32  # points of each scramble in the first round of run_scrambles
 
@@ -46,10 +46,10 @@ class Budget:
 
     Attributes
     ----------
-    samples : int
-        Sample count when no ``target_rse`` is set, and the cap when one is:
-        a run that reaches it first stops with ``stop == "samples"`` and
-        ``target_met`` False.
+    samples : int, optional
+        Sample count; with ``target_rse`` or ``time_budget``, the cap (a run
+        that reaches it before its target stops with ``target_met`` False).
+        Unset: :data:`DEFAULT_SAMPLES` without a target, no cap with one.
     target_rse : float, optional
         Stop once every tracked estimate has this relative standard error.
     time_budget : float, optional
@@ -58,10 +58,17 @@ class Budget:
         Samples per chunk (part of what makes a run reproducible).
     """
 
-    samples: int = 200000
+    samples: int | None = None
     target_rse: float | None = None
     time_budget: float | None = None
     chunk: int = 65536
+
+    @property
+    def cap(self) -> float:
+        """The most samples the run may draw."""
+        if self.samples is not None:
+            return self.samples
+        return math.inf if self.target_rse is not None else DEFAULT_SAMPLES
 
 
 class Accumulator:
@@ -101,6 +108,7 @@ def run_chunks(
     stream: int = 0,
     progress: Callable[[int, float], None] | None = None,
     observer: Callable[[Accumulator, float], None] | None = None,
+    unreachable: Callable[[Accumulator], bool] | None = None,
 ) -> tuple[Accumulator, RunStats]:
     """Run ``kernel(key, n) -> (n, width)`` over chunks until a stopping rule holds.
 
@@ -122,6 +130,10 @@ def run_chunks(
     observer : callable, optional
         Called after each chunk with (accumulator, seconds elapsed), to trace
         the estimate against run time.
+    unreachable : callable, optional
+        With a target, asked after :data:`MIN_CHUNKS_FOR_TARGET` chunks:
+        True when the samples so far show that the target cannot be met (the
+        run then stops with ``stop="unreachable"``).
     """
     acc = Accumulator(width)
     t0 = time.perf_counter()
@@ -129,7 +141,7 @@ def run_chunks(
     stop = "samples"
     target_met = None
     while True:
-        n = min(budget.chunk, budget.samples - acc.n)
+        n = int(min(budget.chunk, budget.cap - acc.n))
         if n <= 0:
             target_met = False if budget.target_rse is not None else None
             break
@@ -140,9 +152,13 @@ def run_chunks(
             progress(acc.n, current)
         if observer is not None:
             observer(acc, time.perf_counter() - t0)
-        if budget.target_rse is not None and chunk >= MIN_CHUNKS_FOR_TARGET and current <= budget.target_rse:
-            stop, target_met = "target_rse", True
-            break
+        if budget.target_rse is not None and chunk >= MIN_CHUNKS_FOR_TARGET:
+            if current <= budget.target_rse:
+                stop, target_met = "target_rse", True
+                break
+            if unreachable is not None and unreachable(acc):
+                stop, target_met = "unreachable", False
+                break
         if budget.time_budget is not None and time.perf_counter() - t0 >= budget.time_budget:
             stop = "time_budget"
             target_met = False if budget.target_rse is not None else None
@@ -234,9 +250,9 @@ def run_scrambles(
         Dimensions of a point.
     seed : int
     budget : Budget
-        ``samples`` caps the samples (with or without ``target_rse``),
-        counted as R x points x ``samples_per_row`` and rounded down to a
-        multiple of R x ``samples_per_row`` (at least one point per scramble).
+        ``samples`` caps the samples (with a target too), counted as
+        R x points x ``samples_per_row`` and rounded down to a multiple of
+        R x ``samples_per_row`` (at least one point per scramble).
         ``target_rse`` and ``time_budget`` stop the run between rounds. With a
         target, a round is shortened to the points that the target needs if
         the error falls as 1/sqrt(n) (at least an eighth of the length so
@@ -263,7 +279,7 @@ def run_scrambles(
         parts = pool.map(lambda g: kernel(columns[g[0]:g[-1] + 1], shifts[g[0]:g[-1] + 1], start, count), groups)
         return np.concatenate(list(parts))
 
-    cap = min(2**sobol.DIGITS, max(budget.samples // (scrambles * samples_per_row), 1))
+    cap = int(min(2**sobol.DIGITS, max(budget.cap // (scrambles * samples_per_row), 1)))
     t0 = time.perf_counter()
     stop = "samples"
     target_met = None
@@ -302,5 +318,5 @@ def run_scrambles(
         if pool is not None:
             pool.shutdown()
     if stop == "samples" and budget.target_rse is not None:
-        target_met = False  # the cap (or the sequences' 2^DIGITS points) came first
+        target_met = False  # the sample cap (or the sequences' 2^DIGITS points) came first
     return reps, RunStats(reps.n, seed, time.perf_counter() - t0, stop, target_met)
