@@ -537,7 +537,8 @@ def trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, int
 def _run_block(pair, smp, director, bounce, trap, key, first, out, detail, per):
     contacts, ints, owner = _contact_buffers(len(out), smp.directions.shape[0])
     m = stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per)
-    trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
+    if smp.need_bounce:  # without it the trap stage is neither run nor compiled
+        trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
 
 
 def tbt_samples(pair, smp, director, bounce, trap, key, n):
