@@ -135,7 +135,8 @@ def main(argv=None) -> int:
     wall = report.wall_s
     print(f"\ntiming: {report.ran} designs run in {wall:.1f} s = {wall / 60:.1f} min "
           f"({report.ran / wall if wall else 0:.3g} designs/s), {core_s / max(n, 1):.3f} core-s per design "
-          f"over the {n} stored; samples per design {cfg.sampling.samples}")
+          f"over the {n} stored; samples per design {cfg.sampling.samples}"
+          + (f" at most (target_rse {cfg.sampling.target_rse:g})" if cfg.sampling.target_rse else ""))
     if args.grid_points:
         print("target: not judged on a fraction of the map (see the extrapolation above)")
     elif report.ran == len(report.grid.designs):

@@ -13,8 +13,9 @@ warm caches:
   outputs p_v (placement, overlap, first contact), p_e (+ engagement) and
   p_t (+ bounce and trap), best of 3, on numba's thread count;
 * the full model (V_ex, then Eqs. 4-9) to phi_t rse <= 5 % (target 0.5 s);
-* with ``--cold``: compile time of the kernels a run needs, in a fresh
-  process with an empty numba cache (V_ex alone, then the full model).
+* with ``--cold``: the first run with an empty numba cache in a fresh
+  process, wall and CPU time, for V_ex alone, up to p_v (no trap stage)
+  and the full model, and whether it printed the compile line.
 
     python benchmarks/tbt.py [--cold]
 """
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -120,25 +122,30 @@ print("TIMES", t1 - t0, time.perf_counter() - t1, file=sys.stderr)
 """
 
 
-def cold(outputs: str) -> tuple[float, float, bool]:
-    """(import s, run s, compile line shown) of a first run with an empty numba cache."""
+def cold(outputs: str) -> tuple[float, float, float, bool]:
+    """(import s, run s, CPU s of the whole process, compile line shown) of a first run with an empty numba cache."""
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         code = COLD.format(config=str(ROOT / "configs/standard_staple.yaml"), outputs=outputs)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         err = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
                              text=True).stderr
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
     times = [ln for ln in err.splitlines() if ln.startswith("TIMES")][-1].split()
-    return float(times[1]), float(times[2]), "compiling kernels, first run only" in err
+    return float(times[1]), float(times[2]), cpu, "compiling kernels, first run only" in err
 
 
 def cold_table() -> None:
-    print(f"\nFirst run with an empty numba cache (a fresh process; load {load()}):\n")
-    print("| outputs | import [s] | run incl. compile [s] | compile line | t / t_yard |")
-    print("|---|---:|---:|---|---:|")
-    for outputs in ("[v_ex,phi]", "[" + ",".join(OUTPUTS) + "]"):
-        (imp, run, shown), _, ref = bracketed(lambda o=outputs: cold(o))
-        print(f"| {outputs} | {imp:.1f} | {run:.1f} | {'shown' if shown else 'MISSING'} | {run / ref:.1f} |",
-              flush=True)
+    print(f"\nFirst run of configs/standard_staple.yaml (4096 samples) with an empty numba cache, in a fresh "
+          f"process (load {load()}). CPU is the process's user + system time, what the wall time is on an idle "
+          f"core (compilation is serial):\n")
+    print("| outputs | import [s] | run incl. compile, wall [s] | process CPU [s] | compile line | wall / t_yard |")
+    print("|---|---:|---:|---:|---|---:|")
+    for outputs in ("[v_ex,phi]", "[v_ex,phi,r_ex,p_v]", "[" + ",".join(OUTPUTS) + "]"):
+        (imp, run, cpu, shown), _, ref = bracketed(lambda o=outputs: cold(o))
+        print(f"| {outputs} | {imp:.1f} | {run:.1f} | {cpu:.1f} | {'shown' if shown else 'MISSING'} | "
+              f"{run / ref:.1f} |", flush=True)
 
 
 def main() -> None:
