@@ -120,3 +120,35 @@ def test_unwritable_path(tmp_path):
 def test_bad_arguments(tmp_path, kwargs, key):
     with pytest.raises(InputError, match=key):
         export_particle(DESIGNS["staple"], tmp_path / "a.stl", **kwargs)
+
+
+def exact_reload(path):
+    """The written STL with vertices joined only where their float32 coordinates are equal (no tolerance)."""
+    raw = trimesh.load(path, process=False)
+    vertices, inverse = np.unique(raw.vertices, axis=0, return_inverse=True)
+    return trimesh.Trimesh(vertices, inverse.reshape(-1)[raw.faces], process=False)
+
+
+@pytest.mark.parametrize("scale", [2e-3, 1e4, 5e8])
+def test_any_stated_size_exports_closed(tmp_path, scale):
+    """Frame and plate are computed at unit size, so trimesh's absolute tolerances hold at any size."""
+    p = staple(leg=0.5, diameter=0.05)
+    report = export_particle(p, tmp_path / "a.stl", scale=scale, segments=8, copies=2)
+    unit = export_particle(p, tmp_path / "u.stl", scale=1.0, segments=8, copies=2)
+    assert report.watertight and report.triangles == unit.triangles
+    assert report.volume / scale**3 == pytest.approx(unit.volume, rel=1e-6)
+    back, one = exact_reload(tmp_path / "a.stl"), exact_reload(tmp_path / "u.stl")
+    assert back.is_watertight and len(back.faces) == report.triangles
+    assert float(back.extents.max()) == pytest.approx(float(one.extents.max()) * scale, rel=1e-6)
+
+
+@pytest.mark.parametrize("scale", [1e-7, 1e15])
+def test_sizes_outside_the_stated_range_are_refused(tmp_path, scale):
+    with pytest.raises(InputError, match="export.scale: .* parts from 0.001 to 1e\\+09 mm"):
+        export_particle(staple(), tmp_path / "a.stl", scale=scale, segments=8)
+
+
+def test_plate_progress_counts_every_copy(tmp_path):
+    seen = []
+    export_particle(staple(), tmp_path / "a.stl", segments=6, copies=20, progress=lambda d, n: seen.append((d, n)))
+    assert seen == [(16, 20), (20, 20)]

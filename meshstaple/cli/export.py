@@ -17,6 +17,7 @@ def export(args) -> int:
     from meshstaple.config import build_particle, load_config
     from meshstaple.mesh.build import triangle_estimate
     from meshstaple.mesh.export import export_particle
+    from tqdm import tqdm
 
     cfg = load_config(args.config, args.set)
     scale = Length()("--scale", args.scale)
@@ -27,7 +28,12 @@ def export(args) -> int:
     if triangles > MAX_PLATE_TRIANGLES:
         raise InputError("--copies", f"{copies} copies at {segments} segments would hold ~{triangles:.2g} triangles; "
                                      f"at most {MAX_PLATE_TRIANGLES:.2g} are written")
-    report = export_particle(particle, args.output, scale=scale, segments=segments, copies=copies)
+    bar = tqdm(total=copies, desc="plate", unit=" copies", disable=None if copies > 1 else True, leave=False)
+    try:
+        report = export_particle(particle, args.output, scale=scale, segments=segments, copies=copies,
+                                 progress=lambda done, total: bar.update(done - bar.n))
+    finally:
+        bar.close()
     print(f"wrote {report.path}: {report.triangles} triangles, volume {report.volume:.6g} mm^3, "
           f"watertight {report.watertight}, copies {report.copies}")
     return 0

@@ -30,7 +30,12 @@ from meshstaple.errors import InputError
 from meshstaple.mesh.build import build_mesh, resting_frame
 from meshstaple.particle.particle import Particle
 
-__all__ = ["ExportReport", "FORMATS", "Format", "export_particle"]
+__all__ = ["ExportReport", "FORMATS", "Format", "export_particle", "SIZE_MM"]
+
+#: Largest extent of one exported part [mm]: 1 um to 1000 km. The file is exact at any size (float32 keeps 7
+#: digits), but readers merge vertices closer than an absolute tolerance (trimesh: 1e-8), so smaller parts
+#: would be read broken.
+SIZE_MM = (1e-3, 1e9)
 
 
 @dataclass(frozen=True)
@@ -93,6 +98,7 @@ def export_particle(
     segments: int = 32,
     copies: int = 1,
     gap: float | None = None,
+    progress=None,
 ) -> ExportReport:
     """Write copies of a particle's mesh, laid flat on a build plate.
 
@@ -110,6 +116,8 @@ def export_particle(
     gap : float, optional
         Clearance between neighbouring copies' bounding boxes [mm]; default a
         tenth of the largest extent of one copy.
+    progress : callable, optional
+        ``progress(done, copies)`` as copies are laid on the plate.
 
     Returns
     -------
@@ -119,7 +127,8 @@ def export_particle(
     ------
     InputError
         Unknown suffix, a missing package for the format, a file that cannot
-        be written, or a non-positive ``scale``, ``copies`` or ``gap``.
+        be written, a non-positive ``scale``, ``copies`` or ``gap``, or a part
+        whose largest extent is outside :data:`SIZE_MM`.
     """
     path = Path(path)
     fmt = FORMATS.get(path.suffix.lower())
@@ -136,10 +145,18 @@ def export_particle(
     if gap is not None and not (isinstance(gap, (int, float, np.floating)) and math.isfinite(gap) and gap > 0):
         raise InputError("export.gap", f"must be a positive clearance in mm, got {gap!r}")
     one = build_mesh(particle, segments)
-    one.apply_scale(scale)
+    size = float(one.extents.max())  # [length]
+    if not SIZE_MM[0] <= size * scale <= SIZE_MM[1]:
+        raise InputError("export.scale", f"{scale:g} mm per length unit makes the part {size * scale:.3g} mm long; "
+                                         f"parts from {SIZE_MM[0]:g} to {SIZE_MM[1]:g} mm are written")
+    # lay out a copy of unit size: trimesh's hull and merging tolerances are absolute, so the frame and the
+    # plate are computed where they hold, then scaled to millimetres
+    one.apply_scale(1.0 / size)
     _lay_flat(one)
-    plate = _arrange(one, int(copies), 0.1 * float(one.extents.max()) if gap is None else float(gap))
+    gap = 0.1 * float(one.extents.max()) if gap is None else float(gap) / (size * scale)
+    plate = _arrange(one, int(copies), gap, progress)
     plate = _collapse_short_edges(plate, 2.0**-22 * float(np.abs(plate.bounds).max()))
+    plate.apply_scale(size * scale)
     report = ExportReport(path, len(plate.faces), float(plate.volume), bool(plate.is_watertight), int(copies))
     plate.apply_scale(fmt.per_mm)
     try:
@@ -157,15 +174,22 @@ def _lay_flat(mesh: trimesh.Trimesh) -> None:
     mesh.apply_translation(-mesh.bounds[0])
 
 
-def _arrange(mesh: trimesh.Trimesh, copies: int, gap: float) -> trimesh.Trimesh:
-    """``copies`` translated copies of a mesh with bounds from 0, on a grid."""
+def _arrange(mesh: trimesh.Trimesh, copies: int, gap: float, progress=None) -> trimesh.Trimesh:
+    """``copies`` translated copies of a mesh with bounds from 0, on a grid (one array, no per-copy meshes)."""
+    if copies == 1:
+        return mesh.copy()
     columns = math.ceil(math.sqrt(copies))
     pitch = mesh.extents[:2] + gap
-    placed = []
+    nv = len(mesh.vertices)
+    vertices = np.empty((copies, nv, 3))
+    faces = np.empty((copies,) + mesh.faces.shape, dtype=np.int64)
     for k in range(copies):
         row, column = divmod(k, columns)
-        placed.append(mesh.copy().apply_translation([column * pitch[0], row * pitch[1], 0.0]))
-    return trimesh.util.concatenate(placed) if copies > 1 else placed[0]
+        vertices[k] = mesh.vertices + [column * pitch[0], row * pitch[1], 0.0]
+        faces[k] = mesh.faces + k * nv
+        if progress is not None and ((k + 1) % 16 == 0 or k + 1 == copies):
+            progress(k + 1, copies)
+    return trimesh.Trimesh(vertices.reshape(-1, 3), faces.reshape(-1, 3), process=False)
 
 
 def _collapse_short_edges(mesh: trimesh.Trimesh, length: float) -> trimesh.Trimesh:
