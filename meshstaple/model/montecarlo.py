@@ -30,6 +30,7 @@ import numpy as np
 
 from meshstaple._kernels import sobol
 from meshstaple._kernels.sampling import chunk_key
+from meshstaple._kernels.sums import moment_sums
 from meshstaple.model.estimate import RunStats
 
 __all__ = ["Budget", "Accumulator", "run_chunks", "Replicates", "run_scrambles"]
@@ -80,10 +81,11 @@ class Accumulator:
         self.s2 = np.zeros((width, width))
 
     def add(self, values: np.ndarray) -> None:
-        values = np.asarray(values, dtype=np.float64).reshape(len(values), -1)
+        values = np.ascontiguousarray(values, dtype=np.float64).reshape(len(values), -1)
+        s1, s2 = moment_sums(values)  # one order of summation on any machine (no BLAS threads)
         self.n += len(values)
-        self.s1 += values.sum(axis=0)
-        self.s2 += values.T @ values
+        self.s1 += s1
+        self.s2 += s2
 
     @property
     def mean(self) -> np.ndarray:
