@@ -51,8 +51,9 @@ class SweepSpec:
         return math.prod(len(values) for _, values in self.grid)
 
 
-def _axis(gkey: str, spec) -> tuple:
-    """The values of one axis, before they are checked against their key."""
+def _axis(gkey: str, spec):
+    """The length of one axis and a function that makes its values (not yet checked against their key),
+    so that the grid's size is known before any value is made."""
     if isinstance(spec, dict):
         if list(spec) != ["linspace"]:
             raise InputError(gkey, f"expected {{linspace: [start, stop, count]}} or a list, got {shown(spec)}")
@@ -61,9 +62,9 @@ def _axis(gkey: str, spec) -> tuple:
             raise InputError(f"{gkey}.linspace", f"expected [start, stop, count], got {shown(ls)}")
         a, b = Real()(f"{gkey}.linspace[0]", ls[0]), Real()(f"{gkey}.linspace[1]", ls[1])
         n = Count(1, MAX_DESIGNS, "grid points of a sweep")(f"{gkey}.linspace[2]", ls[2])
-        return tuple(a + (b - a) * i / (n - 1) for i in range(n)) if n > 1 else (a,)
+        return n, lambda: tuple(a + (b - a) * i / (n - 1) for i in range(n)) if n > 1 else (a,)
     if isinstance(spec, list) and spec:
-        return tuple(spec)
+        return len(spec), lambda: tuple(spec)
     raise InputError(gkey, f"expected {{linspace: [start, stop, count]}} or a non-empty list, got {shown(spec)}")
 
 
@@ -101,10 +102,11 @@ def read_sweep(raw, sections: dict) -> SweepSpec | None:
             raise InputError(gkey, f"is not a particle or model key{suggestion(name, known)}")
         if section == "particle" and leaf != "kind" and not kind_swept and leaf not in kind.keys:
             raise InputError(gkey, f"does not apply to kind {kind.name}; its keys are {', '.join(kind.keys)}")
-        values = _axis(gkey, spec)
-        size *= len(values)
+        count, make = _axis(gkey, spec)
+        size *= count
         if size > MAX_DESIGNS:
             raise InputError(gkey, f"the grid has more than {MAX_DESIGNS} points")
+        values = make()
         for value in values:
             try:
                 kind_of(value) if (section, leaf) == ("particle", "kind") else declaration.check(leaf, value)
