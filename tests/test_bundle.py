@@ -130,3 +130,30 @@ def test_pickup_command_writes_json_picture_scene_and_resumes(tmp_path, capsys):
     assert (out / "bundles" / "bundle_0.json").read_text() == first
     again = json.loads((out / "pickup.json").read_text())
     assert again["bundles"][:2] == data["bundles"] and len(again["bundles"]) == 3
+
+
+def test_a_sweep_stores_pickup_outputs_and_run_refuses_them(tmp_path, capsys):
+    import yaml
+
+    from meshstaple.cli import main
+    from meshstaple.config import load_config
+    from meshstaple.sweep.run import run_sweep
+    from meshstaple.sweep.store import Store
+
+    raw = {"particle": {"kind": "staple"}, "model": {"outputs": ["pickup_fraction", "pickup_degree"]},
+           "pickup": {"particles": 12, "bundles": 2, "container_diameter": 2.5, "settle": 5, "sweeps": 2},
+           "sweep": {"grid": {"particle.angle": [60, 180]}}}
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    cfg = load_config(path)
+    report = run_sweep(cfg, tmp_path / "s.sqlite", workers=1, progress=False)
+    assert not report.failed and not report.rejected
+    with Store(tmp_path / "s.sqlite", create=False) as st:
+        rows = sorted(st.rows(), key=lambda r: r["particle.angle"])
+        assert {"pickup_fraction", "pickup_degree"} <= set(st.outputs())
+    assert [r["pickup.particles"] for r in rows] == [12, 12]  # the pick-up keys are part of the design
+    assert rows[1]["pickup_degree"] == 0.0 and rows[1]["pickup_fraction"] == 0.0  # rods
+    assert main(["run", str(path)]) == 2
+    assert "model.outputs: pickup_fraction is made by the pick-up test" in capsys.readouterr().err
+    assert load_config(path, ["model.outputs=[phi]"]).hash() != cfg.hash()
+    assert load_config(path, ["pickup.seed=2"]).hash() != cfg.hash()

@@ -28,9 +28,12 @@ from meshstaple.bundle.network import find_links, lifted
 from meshstaple.bundle.pour import MIN_DENSITY, Bundle, pour_bundle
 from meshstaple.bundle.tool import three_staple_tool
 from meshstaple.config.pickup import PickupSpec
+from meshstaple.errors import InputError
+from meshstaple.model.estimate import Estimate
 from meshstaple.particle.particle import Particle
 
-__all__ = ["BundleResult", "PickupResult", "container", "make_bundle", "run_bundle", "run_pickup", "mean_with_error"]
+__all__ = ["BundleResult", "PickupResult", "container", "make_bundle", "run_bundle", "run_pickup", "mean_with_error",
+           "pickup_estimates"]
 
 
 def mean_with_error(values) -> dict:
@@ -211,3 +214,27 @@ def run_pickup(particle: Particle, spec: PickupSpec, *, bundles: int | None = No
         first_up = saved["lifted"]
     return PickupResult(spec.seed, results, time.perf_counter() - t0, first, first_up,
                         {"load_average": list(os.getloadavg())})
+
+
+def pickup_estimates(particle: Particle, spec: PickupSpec, outputs, crossing: str = "centreline") -> dict:
+    """The ``pickup_*`` outputs of :mod:`meshstaple.model.outputs` as :class:`Estimate` s over the bundles.
+
+    ``pickup_fraction``: lifted / N; ``pickup_phi``: phi by the bundle's
+    height; ``pickup_degree``: the mean hangs-from degree; ``pickup_cluster``:
+    the largest hangs-from cluster over N. Each is the mean over
+    ``spec.bundles`` bundles with the standard error of that mean, n the
+    number of bundles.
+
+    Raises
+    ------
+    InputError
+        Fewer than two bundles (no error bar).
+    """
+    if spec.bundles < 2:
+        raise InputError("pickup.bundles", f"pickup outputs need at least 2 bundles for their standard error, "
+                                           f"got {spec.bundles}")
+    result = run_pickup(particle, spec, crossing=crossing)
+    s = result.summary()
+    table = {"pickup_fraction": s["fraction"], "pickup_phi": s["phi_height"],
+             "pickup_degree": s["mean_degree"]["hangs_from"], "pickup_cluster": s["largest_cluster_fraction"]["hangs"]}
+    return {o: Estimate(table[o]["value"], table[o]["stderr"], table[o]["n"]) for o in outputs}

@@ -40,7 +40,7 @@ from typing import Any
 from meshstaple.config.sections import ModelSpec
 from meshstaple.config.sweep import FILTERS
 from meshstaple.errors import InputError, shown
-from meshstaple.model.outputs import OUTPUTS
+from meshstaple.model.outputs import MODEL_OUTPUTS
 from meshstaple.particle.kinds import kind_of
 from meshstaple.particle.spec import ParticleSpec
 from meshstaple.schema import Choice, Count, Maybe, Real, suggestion, unknown_key
@@ -298,9 +298,9 @@ def read_optimize(raw: Any, sections: dict) -> OptimizeSpec | None:
         if k not in KNOWN:
             raise unknown_key("optimize", k, KNOWN)
     objective = raw.get("objective", "phi_t")
-    if objective not in OUTPUTS:
-        raise InputError("optimize.objective", f"{shown(objective)} is not an output (outputs: {', '.join(OUTPUTS)})"
-                                               f"{suggestion(objective, OUTPUTS)}")
+    if objective not in MODEL_OUTPUTS:
+        raise InputError("optimize.objective", f"{shown(objective)} is not an output of the model (outputs: "
+                                               f"{', '.join(MODEL_OUTPUTS)}){suggestion(objective, MODEL_OUTPUTS)}")
     direction = Choice(DIRECTIONS)("optimize.direction", raw.get("direction", "maximize"))
     space = raw.get("space")
     if not isinstance(space, dict) or not space:

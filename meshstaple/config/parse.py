@@ -19,6 +19,7 @@ from meshstaple.config.reader import parse_yaml, read_text
 from meshstaple.config.sections import ModelSpec, SamplingSpec
 from meshstaple.config.sweep import SweepSpec, read_sweep
 from meshstaple.errors import InputError, shown
+from meshstaple.model.outputs import PICKUP_OUTPUTS
 from meshstaple.particle.kinds import kind_of
 from meshstaple.particle.spec import ParticleSpec
 from meshstaple.schema import suggestion
@@ -127,11 +128,16 @@ class Config:
     def to_dict(self) -> dict:
         """Plain dict of the design sections (particle, model, sampling), for storage and hashing.
 
+        With a ``pickup_*`` output among ``model.outputs``, the ``pickup``
+        section too.
+
         Every key of every design section is present, keys a kind does not
         take with their defaults.
         """
         out = {name: getattr(self, name).values() for name in self.design_sections()}
         out["model"]["outputs"] = list(self.model.outputs)
+        if any(o in PICKUP_OUTPUTS for o in self.model.outputs):
+            out["pickup"] = self.pickup.values()  # the pick-up keys make the design only when it asks for them
         return out
 
     def hash(self) -> str:

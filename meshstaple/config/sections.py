@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from meshstaple.model.outputs import OUTPUTS
+from meshstaple.model.outputs import MODEL_OUTPUTS, OUTPUTS
 from meshstaple.schema import MAX_SEED, SEGMENTS, Angle, Choice, Choices, Count, Length, Maybe, PowerOfTwo, Real, Section, key
 
 __all__ = ["ModelSpec", "SamplingSpec", "MAX_SAMPLES", "MAX_CHUNK", "MAX_DIRECTIONS"]
@@ -34,7 +34,9 @@ class ModelSpec(Section):
     pancake_rule: str = key("symmetric", Choice(("symmetric", "minimum")),
                             "which rests pancaking allows (meshstaple.particle.orient)")
     packing_constant: float = key(11.5, Length(unit="1"), "C of Eqs. 2-3")
-    outputs: tuple[str, ...] = key(OUTPUTS, Choices(OUTPUTS), "what to estimate; only what these need runs")
+    outputs: tuple[str, ...] = key(MODEL_OUTPUTS, Choices(OUTPUTS), "what to estimate; only what these need runs "
+                                   "(all: every model output; pickup_*, the pick-up test of the pickup: "
+                                   "section, only when named)")
     sampling_radius: float | None = key(None, Maybe(Length()),
                                         "placement ball of the plain V_ex estimator; default the sum of "
                                         "bounding radii")

@@ -16,15 +16,23 @@ Stages, in the order they run (each needs the ones before it):
     Eq. 6, reciprocal net crossings at contact.
 ``bounce``
     Eq. 7, the trap test of a bounce from an engaged contact.
+
+Outside that chain, the ``pickup`` stage: the virtual pick-up test of
+Sec. 2 (:mod:`meshstaple.bundle`), bundles poured, linked and lifted. Its
+outputs need none of the stages above and are made by ``meshstaple
+pickup`` and ``meshstaple sweep`` (the bundle layer sits above the model),
+from the config's ``pickup:`` section; ``meshstaple run`` refuses them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Output", "REGISTRY", "OUTPUTS", "STAGES", "TBT_OUTPUTS", "needed_stages"]
+__all__ = ["Output", "REGISTRY", "OUTPUTS", "MODEL_OUTPUTS", "PICKUP_OUTPUTS", "STAGES", "PICKUP", "TBT_OUTPUTS",
+           "needed_stages"]
 
 STAGES = ("v_ex", "throw", "engage", "bounce")
+PICKUP = "pickup"
 
 
 @dataclass(frozen=True)
@@ -75,16 +83,24 @@ REGISTRY: dict[str, Output] = {o.name: o for o in (
     Output("p_t", "bounce", "8", r"$p_t$", r"entanglement $p_t$",
            ratios=(("hit", "accepted"), ("trapped", "directed"))),
     Output("phi_t", "bounce", "9", r"$\phi_t$", r"entanglement density $\phi_t$"),
+    # the virtual pick-up test (Sec. 2), means over pickup.bundles bundles
+    Output("pickup_fraction", PICKUP, "Sec. 2", r"$f_{pick}$", "picked-up fraction"),
+    Output("pickup_phi", PICKUP, "3", r"$\phi_{bundle}$", r"bundle density $\phi$ (by its height)"),
+    Output("pickup_degree", PICKUP, "Sec. 3", r"$k_{hang}$", "mean hangs-from degree"),
+    Output("pickup_cluster", PICKUP, "Sec. 3", r"$s_{max}/N$", "largest hangs-from cluster / N"),
 )}
 
 OUTPUTS: tuple[str, ...] = tuple(REGISTRY)
-TBT_OUTPUTS: tuple[str, ...] = tuple(n for n, o in REGISTRY.items() if o.stage != "v_ex")
+MODEL_OUTPUTS: tuple[str, ...] = tuple(n for n, o in REGISTRY.items() if o.stage in STAGES)
+PICKUP_OUTPUTS: tuple[str, ...] = tuple(n for n, o in REGISTRY.items() if o.stage == PICKUP)
+TBT_OUTPUTS: tuple[str, ...] = tuple(n for n, o in REGISTRY.items() if o.stage in STAGES[1:])
 
 
 def needed_stages(outputs) -> dict[str, bool]:
     """Which stages a set of outputs needs: ``{stage: bool}`` over :data:`STAGES`.
 
-    A stage is needed when some output's stage is it or a later one.
+    A stage is needed when some output's stage is it or a later one; the
+    ``pickup`` outputs need none of them.
     """
-    last = max((STAGES.index(REGISTRY[o].stage) for o in outputs), default=-1)
+    last = max((STAGES.index(REGISTRY[o].stage) for o in outputs if REGISTRY[o].stage in STAGES), default=-1)
     return {s: i <= last for i, s in enumerate(STAGES)}

@@ -27,7 +27,7 @@ from meshstaple.model.excluded_volume import (
     packing_fraction,
 )
 from meshstaple.model.montecarlo import Budget
-from meshstaple.model.outputs import needed_stages
+from meshstaple.model.outputs import PICKUP_OUTPUTS, needed_stages
 from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.particle import Particle
 
@@ -116,6 +116,10 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     t0 = time.perf_counter()
     model, sampling = config.model, config.sampling
     outputs = model.outputs
+    picked = [o for o in outputs if o in PICKUP_OUTPUTS]
+    if picked:
+        raise InputError("model.outputs", f"{picked[0]} is made by the pick-up test: meshstaple pickup, or a "
+                                          "meshstaple sweep")
     stages = needed_stages(outputs)
     budget = Budget(sampling.samples, sampling.target_rse, sampling.time_budget, sampling.chunk)
     if stages["throw"] and not particle.is_round:

@@ -68,7 +68,8 @@ class Space:
         self.dims = self.spec.space
         objective = self.spec.objective
         last = STAGES.index(REGISTRY[objective].stage)
-        asked = [o for o in config.model.outputs if STAGES.index(REGISTRY[o].stage) <= last]
+        asked = [o for o in config.model.outputs
+                 if REGISTRY[o].stage in STAGES and STAGES.index(REGISTRY[o].stage) <= last]
         self.outputs = tuple(dict.fromkeys([*asked, objective]))
 
     def distributions(self) -> dict:

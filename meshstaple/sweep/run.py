@@ -32,11 +32,12 @@ import json
 import os
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from meshstaple.config import Config
 from meshstaple.errors import InputError
+from meshstaple.model.outputs import PICKUP_OUTPUTS
 from meshstaple.sweep.grid import Grid, expand
 from meshstaple.sweep.store import Store, design_row
 
@@ -59,6 +60,12 @@ def _limit_threads() -> None:
 def run_design(config: Config, one_thread: bool = True) -> dict:
     """Run one design; never raises for a design's own failure.
 
+    The ``pickup_*`` outputs come from the pick-up test
+    (:func:`meshstaple.bundle.run.pickup_estimates`, the config's
+    ``pickup:`` section, its seed for every design), the others from
+    :func:`meshstaple.model.pipeline.run_config`; a design asks for either
+    or both.
+
     Returns
     -------
     dict
@@ -66,25 +73,38 @@ def run_design(config: Config, one_thread: bool = True) -> dict:
         "backend", "version", "notes"}``; or ``{"rejected": message}`` when
         the design is an invalid input; or ``{"error": traceback}``.
     """
+    from meshstaple import __version__
     from meshstaple.model.pipeline import run_config
 
     if one_thread:
         _limit_threads()
+    picked = [o for o in config.model.outputs if o in PICKUP_OUTPUTS]
+    rest = tuple(o for o in config.model.outputs if o not in PICKUP_OUTPUTS)
+    out = {"results": {}, "samples": 0, "seed": config.sampling.seed, "wall_s": 0.0, "backend": "capsule",
+           "version": __version__, "notes": []}
     try:
-        result = run_config(config)
+        if rest:
+            result = run_config(replace(config, model=replace(config.model, outputs=rest)))
+            out.update(results={k: (e.value, e.stderr, e.n_samples) for k, e in result.results.items()},
+                       samples=result.samples, seed=result.seed, wall_s=result.wall_s, backend=result.backend,
+                       version=result.version, notes=list(result.notes))
+        if picked:
+            from meshstaple.bundle.run import pickup_estimates
+            from meshstaple.particle.kinds import build_particle
+
+            t0 = time.perf_counter()
+            found = pickup_estimates(build_particle(config.particle, config.base_dir), config.pickup, picked,
+                                     config.model.crossing)
+            out["results"].update({k: (e.value, e.stderr, e.n_samples) for k, e in found.items()})
+            out["samples"] += config.pickup.bundles * config.pickup.particles
+            out["wall_s"] += time.perf_counter() - t0
+            if not rest:
+                out["seed"] = config.pickup.seed
     except InputError as exc:
         return {"rejected": str(exc)}
     except Exception:  # a bug or a numerical failure: reported, the sweep goes on
         return {"error": traceback.format_exc(limit=-3)}
-    return {
-        "results": {k: (e.value, e.stderr, e.n_samples) for k, e in result.results.items()},
-        "samples": result.samples,
-        "seed": result.seed,
-        "wall_s": result.wall_s,
-        "backend": result.backend,
-        "version": result.version,
-        "notes": list(result.notes),
-    }
+    return out
 
 
 def _exit_with_parent() -> None:
