@@ -35,17 +35,24 @@ from meshstaple._kernels.engines import (
     pair_overlaps,
     pair_work,
 )
+from meshstaple._kernels.geometry import ray_sphere
 from meshstaple._kernels.intervals import coverage_end, keep_interval, pair_interval
 from meshstaple._kernels.nets import pose_engagement
 from meshstaple._kernels.overlap import chains_overlap, pose_point, pose_segment
-from meshstaple._kernels.toi import chain_impact, impact_contact
+from meshstaple._kernels.toi import apart_impact, chain_impact, impact_contact
 
 __all__ = ["recontact", "crossing_escape", "crossing_work", "backbone_engagement"]
 
 
 @nb.njit(cache=True)
 def recontact(pair, r, tx, ty, tz, bx, by, bz):
-    """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none."""
+    """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none.
+
+    A pair is skipped when the line misses, or enters no earlier than the
+    best so far, the ball that holds its thickened parallelogram (as in
+    :func:`~meshstaple._kernels.toi.pair_impact`): its interval could not
+    change the answer.
+    """
     one = pair.one.segs
     two = pair.two.segs
     best = np.inf
@@ -55,6 +62,11 @@ def recontact(pair, r, tx, ty, tz, bx, by, bz):
         q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, two[j])
         for i in range(one.shape[0]):
             a = one[i]
+            lo, hi = ray_sphere(bx, by, bz, 0.5 * (a[0, 0] + a[1, 0] - q0x - q1x), 0.5 * (a[0, 1] + a[1, 1] - q0y - q1y),
+                                0.5 * (a[0, 2] + a[1, 2] - q0z - q1z),
+                                pair.one.spheres[i, 3] + pair.two.spheres[j, 3] + pair.rho)
+            if lo > hi or max(lo, 0.0) >= best:
+                continue
             lo, hi = pair_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,
                                    bx, by, bz, pair.rho, pair.tau2[i, j])
             if lo > hi or hi <= pair.eps:
@@ -131,7 +143,10 @@ def capsule_overlaps(engine, pair, r, tx, ty, tz):
 
 @ENGINES.rule("capsule", Capsules, operation=pair_contact)
 @nb.njit(cache=True)
-def capsule_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor):
+def capsule_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
+    if floor == -np.inf and apart:
+        return apart_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
+                            tx, ty, tz, ux, uy, uz, pair.rho)
     if floor == -np.inf:
         return chain_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
                             tx, ty, tz, ux, uy, uz, pair.rho, pair.reach)

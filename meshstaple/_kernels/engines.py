@@ -8,12 +8,13 @@ that a run compiles one engine only:
 
 ``pair_overlaps(engine, pair, r, tx, ty, tz)``
     do the solids overlap at the pose (stage 2)?
-``pair_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor)``
+``pair_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart)``
     (s, i, j): the least s >= 0 at which the solids touch along u, among the
     pieces whose contact interval ends beyond ``floor`` (-inf: every piece,
     the throw of stage 3; ``pair.eps``: leave the touching pieces out, the
-    renewed contact of the trap tests); (inf, -1, -1) if none. i and j name
-    the touching pieces (engine-specific);
+    renewed contact of the trap tests); ``apart``: the pose is known to be
+    apart (it passed the placement test); (inf, -1, -1) if none. i and j
+    name the touching pieces (engine-specific);
 ``contact_frame(engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j)``
     contact point on particle 1 and unit normal (1 to 2) of a contact found
     by ``pair_contact``;
@@ -48,7 +49,7 @@ def pair_overlaps(engine, pair, r, tx, ty, tz):
     raise NotImplementedError("called from compiled kernels")
 
 
-def pair_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor):
+def pair_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
     """Dispatcher (compiled code only)."""
     raise NotImplementedError("called from compiled kernels")
 

@@ -605,8 +605,8 @@ def mesh_overlaps(engine, pair, r, tx, ty, tz):
 
 @ENGINES.rule("mesh", Meshes, operation=pair_contact)
 @nb.njit(cache=True)
-def mesh_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor):
-    """(s, 16 f1 + piece, f2) in tree indices; (inf, -1, -1) on a miss."""
+def mesh_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
+    """(s, 16 f1 + piece, f2) in tree indices; (inf, -1, -1) on a miss (``apart`` changes nothing here)."""
     lo, hi = ray_sphere(ux, uy, uz, -tx, -ty, -tz, pair.reach)
     if lo > hi or hi < 0.0:
         return np.inf, -1, -1
@@ -735,7 +735,7 @@ def mesh_work(engine, pair):
 @nb.njit(cache=True)
 def mesh_edge_recontact(engine, pair, r, tx, ty, tz, bx, by, bz, edges, s_c):
     """The renewed contact at s_c is made by a triangle of 1 nearest a backbone segment among ``edges``."""
-    s, i, j = mesh_contact(engine, pair, r, tx, ty, tz, bx, by, bz, pair.eps)
+    s, i, j = mesh_contact(engine, pair, r, tx, ty, tz, bx, by, bz, pair.eps, False)
     if i < 0:
         return False
     seg = engine.tri_segment[i // 16]

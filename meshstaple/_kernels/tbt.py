@@ -9,7 +9,8 @@ translations s u. The stages, each a function of the pose:
 2. **placement overlap** (:func:`placement_overlaps`): the capsule overlap
    test of the engine (:func:`~meshstaple._kernels.overlap.chains_overlap`);
 3. **first contact** (:func:`first_contact`): the engine's exact time of
-   impact (:func:`~meshstaple._kernels.toi.chain_impact`), its contact point
+   impact (capsules: :func:`~meshstaple._kernels.toi.apart_impact`, the placement
+   test has just shown the pair apart), its contact point
    and normal (:func:`~meshstaple._kernels.toi.impact_contact`);
 4. **engagement** (:func:`engagement`): the engine's net-crossing test
    (:func:`~meshstaple._kernels.nets.pose_engagement`), exact for centreline
@@ -242,12 +243,14 @@ def placement_overlaps(pair, r, tx, ty, tz):
 
 
 @nb.njit(inline="always")
-def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit):
+def first_contact(pair, r, tx, ty, tz, ux, uy, uz, limit, apart):
     """Stage 3: (s, i, j), the translation along u to first contact and the touching pieces (segments, triangles).
 
     (inf, -1, -1) on a miss or when the contact lies beyond ``limit``.
+    ``apart``: the pose passed the placement test, so its distance is not
+    computed again (:func:`~meshstaple._kernels.toi.apart_impact`).
     """
-    s, i, j = pair_contact(pair.engine, pair, r, tx, ty, tz, ux, uy, uz, -np.inf)
+    s, i, j = pair_contact(pair.engine, pair, r, tx, ty, tz, ux, uy, uz, -np.inf, apart)
     if i < 0 or s > limit:
         return np.inf, -1, -1
     return s, i, j
@@ -348,7 +351,7 @@ def _throws(c, key, pair, smp, r, tx, ty, tz, dset, engage, contacts, ints, deta
     j0 = -1
     for j in range(smp.directions.shape[0]):
         ux, uy, uz = _throw_direction(smp, key, c, j, dset)
-        s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+        s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit, True)
         if detail is not None:
             if engage:
                 _throw_row(detail[j], ux, uy, uz, s, a >= 0)
@@ -385,7 +388,7 @@ def _direct(i, c, key, pair, smp, director, r, tx, ty, tz, dset, contacts, ints,
         else:
             cd = np.uint64(director.base) + np.uint64(i) * np.uint64(director.stride) + np.uint64(2 * (k - first))
             ux, uy, uz = unit_vector(uniform(key, cd), uniform(key, cd + np.uint64(1)))
-            s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit)
+            s, a, b = first_contact(pair, r, tx, ty, tz, ux, uy, uz, smp.throw_limit, True)
         if a < 0:
             continue
         if detail is None:
@@ -526,7 +529,8 @@ def trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, int
 def _run_block(pair, smp, director, bounce, trap, key, first, out, detail, per):
     contacts, ints, owner = _contact_buffers(len(out), smp.directions.shape[0])
     m = stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per)
-    trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
+    if smp.need_bounce:  # without it the trap stage is neither run nor compiled
+        trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
 
 
 def tbt_samples(pair, smp, director, bounce, trap, key, n):
@@ -572,7 +576,7 @@ def throw_distances(pair, rotation, translation, directions, limit):
     out = np.empty(directions.shape[0])
     for j in range(directions.shape[0]):
         u = directions[j]
-        out[j] = first_contact(pair, r, t[0], t[1], t[2], u[0], u[1], u[2], limit)[0]
+        out[j] = first_contact(pair, r, t[0], t[1], t[2], u[0], u[1], u[2], limit, False)[0]
     return out
 
 

@@ -62,7 +62,7 @@ TRAPS = Family("model.trap", trap_holds)
 @nb.njit(inline="always")
 def renewed_contact(pair, r, tx, ty, tz, bx, by, bz):
     """s_c: the first renewed contact along b, from the pair's engine."""
-    return pair_contact(pair.engine, pair, r, tx, ty, tz, bx, by, bz, pair.eps)[0]
+    return pair_contact(pair.engine, pair, r, tx, ty, tz, bx, by, bz, pair.eps, False)[0]
 
 
 @nb.njit(inline="always")

@@ -54,13 +54,16 @@ from meshstaple.model.outputs import REGISTRY, TBT_OUTPUTS, needed_stages
 from meshstaple.particle.particle import Particle
 
 __all__ = ["ThrowBounceTangle", "TBTResult", "Placements", "net_corners", "placement_centre", "ratio_product",
-           "capsule_pair", "mesh_pair", "tbt_pair", "engine_name", "overlapping", "throw", "engaged", "bounce"]
+           "capsule_pair", "mesh_pair", "tbt_pair", "engine_name", "overlapping", "throw", "engaged", "bounce",
+           "NO_NET_OUTPUTS"]
 
 STREAM = 2
 # The rule registries' words, which the config declaration offers (model.bounce, model.trap, model.crossing).
 BOUNCE = BOUNCES.names
 TRAP = TRAPS.names
 CROSSING = CROSSINGS.names
+# What a particle without catch nets cannot have: it never engages, so p_e = p_t = 0 and p_et is undefined.
+NO_NET_OUTPUTS = ("p_e", "p_et", "p_t")
 # Director draws per placement of the placement weighting (see docs/model.md, Eq. 6).
 DIRECTOR_DRAWS = 256
 ORIENTATIONS = ("isotropic", "pancake", "euler")
@@ -89,7 +92,8 @@ def ratio_product(acc: Accumulator, ratios) -> Estimate:
     -------
     Estimate
         NaN when a denominator mean is 0 and no factor is exactly 0 (then
-        the product is 0: nothing hit, so nothing engaged).
+        the product is 0: nothing hit, so nothing engaged); the standard
+        error is NaN with fewer than two samples.
     """
     col = {name: k for k, name in enumerate(kt.COLUMNS)}
     mean = acc.mean
@@ -103,6 +107,8 @@ def ratio_product(acc: Accumulator, ratios) -> Estimate:
     if any(math.isnan(f) for f in factors):
         return Estimate(math.nan, math.nan, acc.n)
     value = float(np.prod(factors))
+    if acc.n < 2:
+        return Estimate(value, math.nan, acc.n)  # no spread from one sample
     grad = np.zeros(len(kt.COLUMNS))
     for k, (num, den) in enumerate(ratios):
         y = mean[col[den]]
@@ -202,16 +208,22 @@ def _body(particle: Particle) -> kt.Body:
                    corner_edges, 0.5 * float(particle.cross_section.a), float(particle.bounding_radius))
 
 
-def capsule_pair(particle: Particle, crossing: str = "centreline") -> kt.Pair:
-    """The kernel arrays of a pair of copies of a round particle (:class:`meshstaple._kernels.tbt.Pair`)."""
-    if not particle.is_round:
-        raise InputError("sampling.backend",
-                         "the throw-bounce-tangle model needs the exact capsule engine (round cross-section)")
-    body = _body(particle)
-    _, _, _, _, reach_f, reach_b, rule, radius_f, radius_b = net_kernel_arrays(particle, particle, crossing)
-    rho = 2.0 * body.radius
-    return kt.Pair(body, body, rho, 2.0 * body.bounding, pair_thresholds(body.segs, body.segs, rho), reach_f, reach_b,
-                   rule, radius_f, radius_b, 1e-9 * body.bounding, Capsules())
+def capsule_pair(particle: Particle, crossing: str = "centreline", other: Particle | None = None) -> kt.Pair:
+    """The kernel arrays of a pair of round particles (:class:`meshstaple._kernels.tbt.Pair`).
+
+    Particle 1 is ``particle``; particle 2 is ``other``, by default a copy of it.
+    """
+    second = particle if other is None else other
+    for p in (particle, second):
+        if not p.is_round:
+            raise InputError("sampling.backend",
+                             "the throw-bounce-tangle model needs the exact capsule engine (round cross-section)")
+    one = _body(particle)
+    two = one if other is None else _body(second)
+    _, _, _, _, reach_f, reach_b, rule, radius_f, radius_b = net_kernel_arrays(particle, second, crossing)
+    rho = one.radius + two.radius
+    return kt.Pair(one, two, rho, one.bounding + two.bounding, pair_thresholds(one.segs, two.segs, rho), reach_f,
+                   reach_b, rule, radius_f, radius_b, 1e-9 * max(one.bounding, two.bounding), Capsules())
 
 
 # Corner-following trap rules: they track a backbone branch's crossing point through the net.
@@ -570,7 +582,11 @@ class ThrowBounceTangle:
             Radius of the placement sphere [length], Eq. 4.
         seed : int
         budget : Budget
-            ``samples`` counts placements, accepted or not.
+            ``samples`` counts placements, accepted or not. A target leaves
+            out the outputs a particle without catch nets cannot have
+            (:data:`NO_NET_OUTPUTS`: nothing engages), and stops as
+            ``unreachable`` when after the first chunks no placement was
+            accepted.
         outputs : tuple of str
             Which of p_v, p_e, p_et, p_t (phi_t needs p_t) to estimate; the
             engagement and bounce stages run only when needed.
@@ -585,11 +601,17 @@ class ThrowBounceTangle:
         def estimates(acc):
             return {o: ratio_product(acc, REGISTRY[o].ratios) for o in wanted}
 
-        def rse(acc):
-            values = [e.rse for e in estimates(acc).values()]
-            return max(values) if values else math.inf
+        never = set(NO_NET_OUTPUTS) if not particle.nets else set()
 
-        acc, stats = run_chunks(kernel, len(kt.COLUMNS), seed, budget, rse=rse, stream=STREAM, progress=progress)
+        def rse(acc):
+            values = [e.rse for o, e in estimates(acc).items() if o not in never]
+            return max(values) if values else 0.0
+
+        def unreachable(acc):
+            return acc.s1[kt.ACCEPTED] == 0  # every placement overlapped: nothing can be estimated
+
+        acc, stats = run_chunks(kernel, len(kt.COLUMNS), seed, budget, rse=rse, stream=STREAM, progress=progress,
+                                unreachable=unreachable)
         mean = acc.mean
         accepted = int(round(acc.s1[kt.ACCEPTED]))
         rejection = 1.0 - accepted / acc.n if acc.n else math.nan
