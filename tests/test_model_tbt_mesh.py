@@ -76,7 +76,7 @@ def test_first_contact_agrees_with_fcl_conservative_advancement(section):
     u = -x / np.linalg.norm(x, axis=1)[:, None] + 0.35 * rng.normal(size=(k, 3))
     u /= np.linalg.norm(u, axis=1)[:, None]
     ref = MeshBackend(segments=12).time_of_impact(p, p, rot, x, u)
-    got = np.array([km.mesh_contact(pair.engine, pair, matrix9(rot[i]), *x[i], *u[i], -math.inf)[0]
+    got = np.array([km.mesh_contact(pair.engine, pair, matrix9(rot[i]), *x[i], *u[i], -math.inf, False)[0]
                     for i in range(k)])
     hit = np.isfinite(ref.distance)
     assert (np.isfinite(got) == hit).all()
@@ -174,7 +174,7 @@ def _first_contacts(pair, frame, contact, rot, x, u):
     pts = np.full((len(rot), 3), np.nan)
     for i in range(len(rot)):
         r = matrix9(rot[i])
-        s, a, b = contact(pair.engine, pair, r, *x[i], *u[i], -math.inf)
+        s, a, b = contact(pair.engine, pair, r, *x[i], *u[i], -math.inf, False)
         if np.isfinite(s) and a >= 0:
             out[i] = s
             pts[i] = frame(pair.engine, pair, r, *x[i], *u[i], s, a, b)[:3]
