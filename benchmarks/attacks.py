@@ -393,7 +393,11 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds before an attack counts as a hang")
     ap.add_argument("--only", help="run the attacks whose name contains this, or of this class")
     ap.add_argument("--json", help="write every outcome to this file")
+    ap.add_argument("--root", help="the meshstaple checkout to attack (default this one), e.g. an older commit's")
     args = ap.parse_args(argv)
+    if args.root:
+        global ROOT
+        ROOT = Path(args.root).resolve()
     chosen = [a for a in attacks() if not args.only or args.only in a["name"] or args.only == a["cls"]]
     results = []
     for attack in chosen:
