@@ -92,7 +92,7 @@ def read_sweep(raw, sections: dict) -> SweepSpec | None:
         raise InputError("sweep.grid", "expected a mapping of dotted keys to {linspace: [start, stop, count]} or a list")
     kind = kind_of(sections["particle"].kind)
     kind_swept = "particle.kind" in grid
-    axes, size = [], 1
+    planned, size = [], 1
     for name, spec in grid.items():
         gkey = f"sweep.grid.{name if isinstance(name, str) else shown(name)}"
         section, _, leaf = str(name).partition(".")
@@ -106,6 +106,9 @@ def read_sweep(raw, sections: dict) -> SweepSpec | None:
         size *= count
         if size > MAX_DESIGNS:
             raise InputError(gkey, f"the grid has more than {MAX_DESIGNS} points")
+        planned.append((name, gkey, section, leaf, declaration, make))
+    axes = []
+    for name, gkey, section, leaf, declaration, make in planned:  # values made once the size is known to fit
         values = make()
         for value in values:
             try:
