@@ -68,6 +68,8 @@ def load_mesh_particle(path: str | Path, nets: Sequence = D.nets,
         mesh = trimesh.load(path, force="mesh")
     except Exception as exc:  # trimesh's readers raise many types; all mean "unreadable"
         message = " ".join(str(exc).split()) or type(exc).__name__
+        if isinstance(exc, ImportError):  # an optional decoder trimesh reaches for on text it cannot read
+            message = f"not a {path.suffix.lstrip('.').upper() or 'mesh'} file trimesh can decode"
         raise InputError("particle.file", f"cannot read {path}: {message}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise InputError("particle.file", f"{path} holds no triangles; it must be a closed surface")
