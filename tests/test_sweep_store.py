@@ -108,3 +108,66 @@ def test_unique_designs_keeps_the_most_samples():
     kept = unique_designs(rows)
     assert [r["v"] for r in kept] == [2, 3]
     assert varying(kept) == {"particle.angle": [60.0, 90.0]}
+
+
+def one_error_line(capsys):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("meshstaple: error: "), err
+    return err[0]
+
+
+def written_store(tmp_path):
+    path = tmp_path / "s.sqlite"
+    with Store(path) as st:
+        for k, d in enumerate(designs()):
+            st.add(design_row(d, 3, outcome(d, {"v_ex": (0.1 + k, 1e-3, 2000)})))
+    for extra in ("-wal", "-shm"):
+        (tmp_path / f"s.sqlite{extra}").unlink(missing_ok=True)
+    return path
+
+
+@pytest.mark.parametrize("command", [["results", "{p}"], ["results", "{p}", "--optimum"],
+                                     ["results", "{p}", "--csv", "{d}/o.csv"], ["plot", "{p}", "-o", "{d}/f"]])
+def test_foreign_schema_is_one_line_naming_the_store(tmp_path, capsys, command):
+    path = tmp_path / "f.sqlite"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE designs (id INTEGER, name TEXT)")
+    db.commit()
+    db.close()
+    assert main([a.format(p=path, d=tmp_path) for a in command]) == 2
+    line = one_error_line(capsys)
+    assert f"{path}: not a meshstaple store" in line and "config_hash" in line
+
+
+def test_corrupt_pages_are_one_line_naming_the_store(tmp_path, capsys):
+    path = written_store(tmp_path)
+    data = bytearray(path.read_bytes())
+    data[len(data) - 4000:len(data) - 8] = bytes(range(256)) * 15 + bytes(range(232))
+    path.write_bytes(bytes(data))
+    assert main(["results", str(path), "--csv", str(tmp_path / "o.csv")]) == 2
+    assert f"{path}: not a meshstaple store, or a corrupt one" in one_error_line(capsys)
+
+
+def test_folders_where_files_go(tmp_path, capsys):
+    path = written_store(tmp_path)
+    (tmp_path / "d").mkdir()
+    assert main(["results", str(tmp_path / "d")]) == 2
+    assert "is a folder; a store is one SQLite file" in one_error_line(capsys)
+    assert main(["results", str(path), "--csv", str(tmp_path / "d")]) == 2
+    assert "is a folder; give the CSV file's name" in one_error_line(capsys)
+    assert main(["results", str(path), "--csv", str(tmp_path / "no" / "o.csv")]) == 2
+    assert "does not exist" in one_error_line(capsys)
+    assert main(["plot", str(path), "-o", str(path)]) == 2
+    assert "-o: " in one_error_line(capsys)
+
+
+def test_a_broken_optuna_store_is_one_line_naming_it(tmp_path, capsys):
+    path = tmp_path / "s.optuna.sqlite"
+    db = sqlite3.connect(path)
+    db.execute("CREATE TABLE studies (study_id INTEGER PRIMARY KEY, study_name TEXT)")
+    db.execute("INSERT INTO studies VALUES (1, 'meshstaple')")
+    db.execute("CREATE TABLE trials (nonsense TEXT)")
+    db.commit()
+    db.close()
+    assert main(["plot", str(path), "-o", str(tmp_path / "figs")]) == 2
+    assert f"{path}: not a meshstaple Optuna store, or a corrupt one: no such column" in one_error_line(capsys)
