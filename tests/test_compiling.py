@@ -64,3 +64,4 @@ def test_vex_alone_compiles_no_tbt_kernel_and_announces_exactly_its_compiles():
     assert res["tbt_compiled"] == []
     lines = [ln for ln in res["stderr"].splitlines() if MESSAGE in ln]
     assert len(lines) == (1 if res["compiles"] else 0)
+

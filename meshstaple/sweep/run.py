@@ -128,11 +128,18 @@ def _exit_with_parent() -> None:
 
 def _init_worker() -> None:
     import signal
+    import sys
+
+    from meshstaple._kernels.compiling import MESSAGE, announce_compiles
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the driver handles Ctrl-C
-    os.environ.update(WORKER_ENV)
+    # numba is imported by now: a changed NUMBA_NUM_THREADS would make its next compile (numba
+    # re-reads the environment then) fail, as it did on a fresh install; set_num_threads does the job
+    os.environ.update({k: v for k, v in WORKER_ENV.items() if k != "NUMBA_NUM_THREADS"})
     _limit_threads()
     _exit_with_parent()
+    # a first sweep compiles in its workers, each once: say so there (stderr is the driver's)
+    announce_compiles(lambda: print(f"meshstaple: worker {os.getpid()}: {MESSAGE}", file=sys.stderr, flush=True))
 
 
 # -- executors ------------------------------------------------------------------
