@@ -90,8 +90,25 @@ def fmt(e, spec=".3g") -> str:
     return f"{e['value']:{spec}}" + (f" ± {e['stderr']:.2g}" if e.get("stderr") is not None else "")
 
 
+def verdict(f: dict, text: str) -> str:
+    """z-score against a measured value ("0.8", "~ 0.03"), or whether a bound ("< 0.02") holds, and by how much."""
+    words = text.replace("~", "").split()
+    if not words or len(words) > 2 or (len(words) == 2 and words[0] not in ("<", ">")):
+        return ""
+    try:
+        bound = float(words[-1])
+    except ValueError:
+        return ""
+    se = f["stderr"]
+    z = (f["value"] - bound) / se if se else math.copysign(math.inf, f["value"] - bound)
+    if words[0] in ("<", ">"):
+        holds = f["value"] < bound if words[0] == "<" else f["value"] > bound
+        return f"{'holds' if holds else 'fails'} (z = {z:+.1f} against {bound:g})"
+    return f"z = {z:+.1f}"
+
+
 def fraction_table(rows, series) -> list[str]:
-    lines = ["| design | measured | predicted fraction | z | phi_height | phi_core | mean engaged degree | "
+    lines = ["| design | measured | predicted fraction | against the measurement | phi_height | phi_core | mean engaged degree | "
              "mean hangs-from degree | largest hangs cluster / N | bundles x N | wall s per bundle |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, keys, text, value in series:
@@ -100,9 +117,7 @@ def fraction_table(rows, series) -> list[str]:
             lines.append(f"| {label} | {text} | not run | | | | | | | | |")
             continue
         f = r["fraction"]
-        z = ""
-        if value is not None and f["stderr"]:
-            z = f"{(f['value'] - value) / f['stderr']:+.1f}"
+        z = verdict(f, text)
         n = r["bundles"][0]["n"]
         per = np.mean([b["pour_s"] + b["links_s"] for b in r["bundles"]])
         lines.append(f"| {label} | {text} | {fmt(f)} | {z} | {fmt(r['phi_height'])} | {fmt(r['phi_core'])} | "

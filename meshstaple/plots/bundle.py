@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 __all__ = ["render_bundle"]
 
 
-def render_bundle(bundle, lifted_ids, path: str | Path, title: str = "") -> Path:
+def render_bundle(bundle, lifted_ids, path: str | Path, title: str = "", dpi: int = 130) -> Path:
     """Side (x-z) and top (x-y) projections of every backbone segment: lifted red, the rest grey, the tool blue."""
     path = Path(path)
     segs = bundle.segments()
@@ -40,5 +40,5 @@ def render_bundle(bundle, lifted_ids, path: str | Path, title: str = "") -> Path
         ax.set_title(name)
     fig.suptitle(title or f"bundle of {bundle.n}: {int(up.sum())} lifted (red), tool (blue)")
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=dpi)
     return path
