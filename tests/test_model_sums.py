@@ -26,13 +26,28 @@ def test_moment_sums_run_in_sample_order():
     rng = np.random.default_rng(3)
     v = rng.random((50, 3)) * (rng.random((50, 3)) < 0.5)
     s1, s2 = moment_sums(v)
-    e1, e2 = np.zeros(3), np.zeros((3, 3))
-    for row in v:
-        for j in range(3):
-            e1[j] += row[j]
-            for k in range(3):
-                e2[j, k] += row[j] * row[k]
+
+    def neumaier(terms):
+        total = comp = 0.0
+        for x in terms:
+            if x == 0.0:
+                continue
+            t = total + x
+            comp += (total - t) + x if abs(total) >= abs(x) else (x - t) + total
+            total = t
+        return total + comp
+
+    e1 = np.array([neumaier(v[:, j]) for j in range(3)])
+    e2 = np.array([[neumaier(v[:, j] * v[:, k]) for k in range(3)] for j in range(3)])
     assert s1.tobytes() == e1.tobytes() and s2.tobytes() == e2.tobytes()
+
+
+def test_moment_sums_do_not_drift_with_the_sample_count():
+    """2e6 equal samples sum to 2e6 times the sample (a naive running sum is off by ~1e-11 of it)."""
+    x = 74.87462512345
+    s1, s2 = moment_sums(np.full((2_000_000, 1), x))
+    assert abs(s1[0] - 2_000_000 * x) <= 2e-16 * 2_000_000 * x
+    assert abs(s2[0, 0] - 2_000_000 * x * x) <= 2e-16 * 2_000_000 * x * x
 
 
 def test_covariance_is_the_same_on_one_and_four_blas_threads():

@@ -4,7 +4,8 @@ A BLAS matrix product (``values.T @ values``) splits its reduction over as
 many threads as the library is given, so the last digits of a covariance,
 hence of a standard error, changed with ``OPENBLAS_NUM_THREADS``: a Dask
 worker (one thread) stored other stderrs than the local sweep. These sums
-run sample by sample in one thread, so the same samples give the same bits.
+run sample by sample in one thread, so the same samples give the same bits,
+and each is compensated, so their rounding does not grow with the samples.
 """
 
 from __future__ import annotations
@@ -13,9 +14,25 @@ import numba as nb
 import numpy as np
 
 
+@nb.njit(inline="always")
+def _add(total, comp, x):
+    """Neumaier's compensated step: (total, compensation) after adding x."""
+    t = total + x
+    if abs(total) >= abs(x):
+        comp += (total - t) + x
+    else:
+        comp += (x - t) + total
+    return t, comp
+
+
 @nb.njit(cache=True)
 def moment_sums(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Column sums and the sums of products of columns of (n, w) ``values``, in sample order.
+
+    Each sum is compensated (Neumaier), so its rounding error stays near one
+    unit in the last place whatever n: a naive running sum of 2e6 equal
+    samples is off by about 1e-11 of its value, which showed as a nonzero
+    error of the exact union estimator (docs/validation.md).
 
     Returns
     -------
@@ -26,13 +43,15 @@ def moment_sums(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     n, w = values.shape
     s1 = np.zeros(w)
+    c1 = np.zeros(w)
     s2 = np.zeros((w, w))
+    c2 = np.zeros((w, w))
     for i in range(n):
         for j in range(w):
             x = values[i, j]
             if x == 0.0:
                 continue
-            s1[j] += x
+            s1[j], c1[j] = _add(s1[j], c1[j], x)
             for k in range(w):
-                s2[j, k] += x * values[i, k]
-    return s1, s2
+                s2[j, k], c2[j, k] = _add(s2[j, k], c2[j, k], x * values[i, k])
+    return s1 + c1, s2 + c2
