@@ -2,6 +2,7 @@
 
     python benchmarks/readings.py                       # every reading, writes docs/readings.md
     python benchmarks/readings.py --readings base R5    # a subset (the table keeps the others' rows)
+    python benchmarks/readings.py --readings base --map-check R4s+R5+R10   # F9 again, at --map-samples
     python benchmarks/readings.py --samples 20000       # a quick, coarse pass
 
 Each reading is a set of config options, each a discrete choice that the
@@ -58,9 +59,16 @@ def _combo(label: str, *parts: str) -> Reading:
                    any(BY_LABEL[p].hypothesis for p in parts))
 
 
+#: The definitions every reading starts from: the first implementation's defaults, named
+#: explicitly, so that a reading changes only what its label says whatever the defaults are.
+BASE = {"model.weighting": "throw", "model.crossing": "centreline", "model.bounce": "hemisphere",
+        "model.bounce_cone": 45.0, "model.trap": "blocked", "particle.catch_net": "span",
+        "model.orientation": "isotropic", "model.placement": "area", "model.throw_limit": "none",
+        "model.placement_centre": "centroid"}
+
 SINGLE = [
-    Reading("base", "today's default (throw-weighted Eq. 6, centreline crossing, hemisphere bounce, blocked trap, "
-                    "quadrilateral net, centroid centre)", {}),
+    Reading("base", "the first implementation's definitions (throw-weighted Eq. 6, centreline crossing, hemisphere "
+                    "bounce, blocked trap, quadrilateral net, centroid centre)", {}),
     Reading("R1", "Eq. 6 placement-weighted", {"model.weighting": "placement"}),
     Reading("R2", "wire as a solid crossing the net", {"model.crossing": "surface"}),
     Reading("R3", "corner trap (crossing point moves toward the corner)", {"model.trap": "corner"}),
@@ -90,9 +98,15 @@ COMBINATIONS = [
     _combo("R2+R4+R5+R10", "R2", "R4", "R5", "R10"),
     _combo("R4+R5+R9+R10", "R4", "R5", "R9", "R10"),
 ]
-for _r in COMBINATIONS:
+#: The normal cone's half-angle is a continuous choice (45°, fixed before any run): the same
+#: combination at 30° and 60° shows how much the findings depend on it.
+CONE_SENSITIVITY = [
+    Reading(f"R4s+R5@{a}+R10", f"R4s+R5+R10 with a {a}° normal cone (sensitivity)",
+            {**_combo("R4s+R5+R10", "R4s", "R5", "R10").options, "model.bounce_cone": float(a)}) for a in (30, 60)
+]
+for _r in COMBINATIONS + CONE_SENSITIVITY:
     BY_LABEL[_r.label] = _r
-ALL = SINGLE + COMBINATIONS
+ALL = SINGLE + COMBINATIONS + CONE_SENSITIVITY
 
 
 # -- the scans ----------------------------------------------------------------------
@@ -124,7 +138,7 @@ def _raw_config(reading: Reading, scan: dict, samples: int) -> dict:
     base = load_config(ROOT / "configs" / "standard_staple.yaml").to_raw()
     base["model"]["outputs"] = OUTPUTS
     base["sampling"] = {"samples": int(scan.get("samples", samples)), "seed": 1}
-    for key, value in {**reading.options, **scan.get("fixed", {})}.items():
+    for key, value in {**BASE, **reading.options, **scan.get("fixed", {})}.items():
         section, _, leaf = key.partition(".")
         base[section][leaf] = value
     grid = {k: list(v) for k, v in scan["grid"].items()}
@@ -424,7 +438,15 @@ def score(rows: dict) -> dict[str, Cell]:
     return out
 
 
-def write_report(table: dict[str, dict[str, Cell]], samples: int, path: Path, seconds: float) -> None:
+def map_check(reading: Reading, samples: int, workers: int) -> Cell:
+    """F9 again, on the map and its refinement only, at ``samples`` (the map runs half of them)."""
+    rows = run_reading(reading, samples, workers, only=("map",))
+    rows.update(run_reading(reading, samples, workers, only=("refine",), extra=refine_scan(rows, samples)))
+    return f9(rows)
+
+
+def write_report(table: dict[str, dict[str, Cell]], samples: int, path: Path, seconds: float,
+                 checks: dict[str, dict] | None = None) -> None:
     keys = list(FINDINGS)
     lines = [
         "# Reading study: Eqs. 5-7 against every finding",
@@ -447,15 +469,21 @@ def write_report(table: dict[str, dict[str, Cell]], samples: int, path: Path, se
     for r in ALL:
         if r.label in table:
             lines.append(f"| {r.label}{'*' if r.hypothesis else ''} | {r.text} |")
-    lines += ["", "## Scores", "", "| reading | " + " | ".join(keys) + " | passed |",
-              "|---|" + "---|" * (len(keys) + 1)]
+    lines += ["", "## Scores", "", "| reading | " + " | ".join(keys) + " | passed | n |",
+              "|---|" + "---|" * (len(keys) + 2)]
     for r in ALL:
         if r.label not in table:
             continue
         cells = table[r.label]
         row = [f"{'✔' if cells[k].passed else '✘'} {cells[k].text}" for k in keys]
         passed = " ".join(k for k in keys if cells[k].passed)
-        lines.append(f"| {r.label}{'*' if r.hypothesis else ''} | " + " | ".join(row) + f" | {passed} |")
+        n = sum(cells[k].passed for k in keys)
+        lines.append(f"| {r.label}{'*' if r.hypothesis else ''} | " + " | ".join(row) + f" | {passed} | {n} |")
+    for n_samples, cells in sorted((checks or {}).items(), key=lambda kv: int(kv[0])):
+        lines += ["", f"## F9 at higher precision ({int(n_samples) // 2} placements and V_ex samples per map "
+                  "design)", "", "| reading | F9 |", "|---|---|"]
+        for label, c in cells.items():
+            lines.append(f"| {label} | {'✔' if c['passed'] else '✘'} {c['text']} |")
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -466,6 +494,9 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "docs" / "readings.md"))
     ap.add_argument("--json", default=str(ROOT / "benchmarks" / "readings.json"))
+    ap.add_argument("--map-check", nargs="+", default=[], choices=list(BY_LABEL),
+                    help="after the table, run F9 again for these readings at --map-samples")
+    ap.add_argument("--map-samples", type=int, default=400000)
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     json_path = Path(args.json)
@@ -478,10 +509,17 @@ def main(argv=None) -> int:
                                 extra=refine_scan(rows, args.samples)))
         table[label] = score(rows)
         print(label, " ".join(f"{k}:{'+' if c.passed else '-'}" for k, c in table[label].items()), flush=True)
-        saved = {"samples": args.samples, "scores": {lab: {k: vars(c) for k, c in cells.items()}
+        saved = {**saved, "samples": args.samples, "scores": {lab: {k: vars(c) for k, c in cells.items()}
                                                      for lab, cells in table.items()}}
         json_path.write_text(json.dumps(saved, indent=1, default=float))
-    write_report(table, args.samples, Path(args.out), time.perf_counter() - t0)
+    checks = saved.get("map_checks", {})
+    for label in args.map_check:
+        cell = map_check(BY_LABEL[label], args.map_samples, args.workers)
+        print(label, "F9 at", args.map_samples, cell.text, flush=True)
+        checks.setdefault(str(args.map_samples), {})[label] = vars(cell)
+        saved = {**saved, "map_checks": checks}
+        json_path.write_text(json.dumps(saved, indent=1, default=float))
+    write_report(table, args.samples, Path(args.out), time.perf_counter() - t0, checks)
     return 0
 
 

@@ -1,5 +1,5 @@
-"""Measure the paper's trends (Secs. 3-6) with the model's default definitions
-and the alternatives, and print markdown tables for docs/model.md.
+"""Measure the paper's trends (Secs. 3-6) with the model's default reading, the
+previous default and the per-corner nets, and print markdown tables for docs/trends.md.
 
     python benchmarks/trends.py [--samples N] [--json trends.json]
 """
@@ -56,13 +56,14 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.time()
     out = {}
-    plans = [
-        (name, dict(trap=trap, orientation="isotropic"), f"{name}, isotropic, trap={trap}")
-        for trap in ("blocked", "corner") for name in SERIES
-    ] + [(name, dict(orientation="pancake"), f"{name}, pancake, trap=blocked") for name in ("twist60", "twist90")]
-    plans += [(name, dict(catch_net="legs"), f"{name}, isotropic, trap=blocked, catch_net=legs")
+    previous = dict(trap="blocked", bounce="hemisphere", placement_centre="centroid")
+    plans = [(name, dict(orientation="isotropic"), f"{name}, isotropic, default reading") for name in SERIES]
+    plans += [(name, dict(orientation="pancake"), f"{name}, pancake, default reading") for name in ("twist60", "twist90")]
+    plans += [(name, dict(previous, orientation="isotropic"),
+               f"{name}, isotropic, previous default (trap=blocked, bounce=hemisphere, placement_centre=centroid)")
+              for name in SERIES]
+    plans += [(name, dict(catch_net="legs"), f"{name}, isotropic, default reading, catch_net=legs")
               for name in ("twist60", "twist90")]
-    plans += [("theta", dict(placement_centre="box"), "theta, isotropic, trap=blocked, placement_centre=box")]
     for name, model, title in plans:
         if args.only and args.only not in title:
             continue

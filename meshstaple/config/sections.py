@@ -38,7 +38,7 @@ class ModelSpec(Section):
     sampling_radius: float | None = key(None, Maybe(Length()),
                                         "placement ball of the plain V_ex estimator; default the sum of "
                                         "bounding radii")
-    placement_centre: str = key("centroid", Choice(("centroid", "box", "crown", "vertex_mean")),
+    placement_centre: str = key("box", Choice(("centroid", "box", "crown", "vertex_mean")),
                                 "the point of each particle the R_ex sphere joins (Eq. 4)")
     placement: str = key("area", Choice(("area", "polar")),
                          "placement point area-uniform on the R_ex sphere, or uniform in its angles (hypothesis)")
@@ -47,10 +47,10 @@ class ModelSpec(Section):
     crossing: str = key("centreline", Choice(("centreline", "surface")),
                         "a branch crosses a net with its centreline, or as the solid wire (Eq. 6)")
     throw_limit: str = key("none", Choice(("none", "r_ex")), "a throw hits only within this distance (Eq. 5)")
-    bounce: str = key("hemisphere", Choice(("hemisphere", "reflection_cone", "normal_cone")),
+    bounce: str = key("normal_cone", Choice(("hemisphere", "reflection_cone", "normal_cone")),
                       "Omega_b, the bounce sector (Eq. 7)")
     bounce_cone: float = key(45.0, Angle(), "half-angle of the reflection and normal cones")
-    trap: str = key("blocked", Choice(("blocked", "corner", "wedged", "sector")), "Omega_t, the trap rule (Eq. 7)")
+    trap: str = key("sector", Choice(("blocked", "corner", "wedged", "sector")), "Omega_t, the trap rule (Eq. 7)")
 
 
 @dataclass(frozen=True)
