@@ -16,9 +16,10 @@ from meshstaple._kernels import tbt as kt
 from meshstaple.engine.backend import net_crossings
 from meshstaple.errors import InputError
 from meshstaple.model.montecarlo import Budget
-from meshstaple.model.tbt import ThrowBounceTangle, bounce, engaged, fibonacci_directions, placement_centre, throw
+from meshstaple.model.tbt import bounce, engaged, fibonacci_directions, placement_centre, throw
 from meshstaple.particle import Particle, backbone, sphere, staple
 from meshstaple.particle.particle import CrossSection
+from tests.base_reading import base_model
 
 Z = 3.0
 # Two standard staples linked like a chain (see test_model_tbt.py): staple 2 stands in the plane
@@ -40,11 +41,11 @@ def test_placement_weighting_keeps_p_v_and_draws_directors_uniformly_in_omega_v(
     # two unit spheres at distance 1.5: Omega_v is the cone of half-angle asin(1/1.5) about the centre line
     p = sphere(1.0)
     r = 1.5
-    a = ThrowBounceTangle().run(p, r, seed=4, budget=budget(20000), outputs=("p_v",))
-    b = ThrowBounceTangle(weighting="placement").run(p, r, seed=4, budget=budget(20000), outputs=("p_v", "p_e"))
+    a = base_model().run(p, r, seed=4, budget=budget(20000), outputs=("p_v",))
+    b = base_model(weighting="placement").run(p, r, seed=4, budget=budget(20000), outputs=("p_v", "p_e"))
     assert a.probabilities["p_v"] == b.probabilities["p_v"]
     assert b.undirected == 0.0
-    pl = ThrowBounceTangle(weighting="placement").placements(p, r, seed=4, chunk=4096, count=3000,
+    pl = base_model(weighting="placement").placements(p, r, seed=4, chunk=4096, count=3000,
                                                              outputs=("p_e",))
     d = pl.detail
     assert (d["hit"] == 1.0).all()
@@ -60,7 +61,7 @@ def test_placement_weighting_is_the_mean_of_omega_e_over_omega_v():
     """p_e = p_v (1/N) sum_i Omega_e,i / Omega_v,i, with the ratio of each placement from 1024 directions."""
     p = staple(angle=60)
     r_ex = 0.37
-    model = ThrowBounceTangle(weighting="placement")
+    model = base_model(weighting="placement")
     pl = model.placements(p, r_ex, seed=9, chunk=4096, count=250, outputs=("p_e",))
     d = pl.detail
     accepted = np.flatnonzero(d["accepted"] == 1.0)
@@ -85,8 +86,8 @@ def test_placement_weighting_is_the_mean_of_omega_e_over_omega_v():
 
 def test_placement_and_throw_weighting_differ_where_omega_v_varies():
     p = staple(angle=40, leg=0.6)
-    a = ThrowBounceTangle().run(p, 0.37, seed=2, budget=budget(40000)).probabilities
-    b = ThrowBounceTangle(weighting="placement").run(p, 0.37, seed=2, budget=budget(40000)).probabilities
+    a = base_model().run(p, 0.37, seed=2, budget=budget(40000)).probabilities
+    b = base_model(weighting="placement").run(p, 0.37, seed=2, budget=budget(40000)).probabilities
     assert a["p_v"] == b["p_v"]
     for key in ("p_e", "p_t"):
         assert math.isfinite(b[key].value) and b[key].stderr > 0
@@ -97,10 +98,10 @@ def test_placement_and_throw_weighting_differ_where_omega_v_varies():
 def test_placement_weighting_with_a_direction_set_estimates_the_same_eq6():
     """K = 4 throws per placement and separate director draws: the same Eq. 6 as K = 1, within errors."""
     p = staple(angle=60)
-    one = ThrowBounceTangle(weighting="placement").run(p, 0.37, seed=12, budget=budget(60000)).probabilities
-    many = ThrowBounceTangle(weighting="placement", directions=4).run(p, 0.37, seed=13,
+    one = base_model(weighting="placement").run(p, 0.37, seed=12, budget=budget(60000)).probabilities
+    many = base_model(weighting="placement", directions=4).run(p, 0.37, seed=13,
                                                                       budget=budget(30000)).probabilities
-    throw4 = ThrowBounceTangle(directions=4).run(p, 0.37, seed=13, budget=budget(30000)).probabilities
+    throw4 = base_model(directions=4).run(p, 0.37, seed=13, budget=budget(30000)).probabilities
     assert many["p_v"] == throw4["p_v"]
     for key in ("p_v", "p_e", "p_et", "p_t"):
         assert abs(one[key].value - many[key].value) < Z * math.hypot(one[key].stderr, many[key].stderr), key
@@ -160,8 +161,8 @@ def test_wire_lying_in_the_net_plane():
 def test_surface_crossing_engages_more_and_runs_the_model():
     assert engaged(staple(), LINKED_R, LINKED_T, crossing="surface")
     p = staple(angle=60)
-    a = ThrowBounceTangle().run(p, 0.37, seed=3, budget=budget(30000)).probabilities
-    b = ThrowBounceTangle(crossing="surface").run(p, 0.37, seed=3, budget=budget(30000)).probabilities
+    a = base_model().run(p, 0.37, seed=3, budget=budget(30000)).probabilities
+    b = base_model(crossing="surface").run(p, 0.37, seed=3, budget=budget(30000)).probabilities
     assert a["p_v"] == b["p_v"]
     # a solid branch crosses whenever its centreline does: on the same throws, never fewer engagements
     assert b["p_e"].value >= a["p_e"].value
@@ -201,8 +202,8 @@ def test_wedged_and_sector_on_the_original_interlock():
 @pytest.mark.parametrize("trap", ["wedged", "sector"])
 def test_new_traps_are_subsets_of_blocked(trap):
     p = staple(angle=60)
-    a = ThrowBounceTangle().run(p, 0.37, seed=5, budget=budget(30000)).probabilities
-    b = ThrowBounceTangle(trap=trap).run(p, 0.37, seed=5, budget=budget(30000)).probabilities
+    a = base_model().run(p, 0.37, seed=5, budget=budget(30000)).probabilities
+    b = base_model(trap=trap).run(p, 0.37, seed=5, budget=budget(30000)).probabilities
     assert a["p_e"] == b["p_e"]
     assert 0 < b["p_et"].value <= a["p_et"].value
 
@@ -213,7 +214,7 @@ def test_new_traps_are_subsets_of_blocked(trap):
 @pytest.mark.parametrize("cone", [0.0, 30.0, 90.0])
 def test_normal_cone_bounces_lie_in_the_cone(cone):
     p = staple(angle=60)
-    pl = ThrowBounceTangle(bounce="normal_cone", bounce_cone=cone).placements(p, 0.37, seed=2, count=4096)
+    pl = base_model(bounce="normal_cone", bounce_cone=cone).placements(p, 0.37, seed=2, count=4096)
     d = pl.detail
     rows = np.flatnonzero(d["engaged"] == 1.0)
     assert len(rows) > 300
@@ -227,8 +228,8 @@ def test_normal_cone_bounces_lie_in_the_cone(cone):
 
 def test_normal_cone_of_90_degrees_is_the_hemisphere():
     p = staple(angle=60)
-    a = ThrowBounceTangle().run(p, 0.37, seed=6, budget=budget(60000)).probabilities["p_et"]
-    b = ThrowBounceTangle(bounce="normal_cone", bounce_cone=90).run(p, 0.37, seed=7,
+    a = base_model().run(p, 0.37, seed=6, budget=budget(60000)).probabilities["p_et"]
+    b = base_model(bounce="normal_cone", bounce_cone=90).run(p, 0.37, seed=7,
                                                                    budget=budget(60000)).probabilities["p_et"]
     assert abs(a.value - b.value) < Z * math.hypot(a.stderr, b.stderr)
 
@@ -257,20 +258,20 @@ def test_euler_rotations_are_uniform_in_the_angles_not_haar():
 
 def test_euler_orientation_runs_the_model():
     p = staple(angle=60)
-    a = ThrowBounceTangle().run(p, 0.37, seed=8, budget=budget(20000)).probabilities
-    b = ThrowBounceTangle(orientation="euler").run(p, 0.37, seed=8, budget=budget(20000)).probabilities
+    a = base_model().run(p, 0.37, seed=8, budget=budget(20000)).probabilities
+    b = base_model(orientation="euler").run(p, 0.37, seed=8, budget=budget(20000)).probabilities
     assert a["p_v"] != b["p_v"] and all(math.isfinite(e.value) for e in b.values())
 
 
 def test_polar_placement():
     # spheres see every direction alike: p_v keeps its closed form under either placement
     exact = 0.5 * (1.0 - math.sqrt(1.0 - (1.0 / 1.5) ** 2))
-    res = ThrowBounceTangle(placement="polar").run(sphere(1.0), 1.5, seed=3, budget=budget(100000),
+    res = base_model(placement="polar").run(sphere(1.0), 1.5, seed=3, budget=budget(100000),
                                                    outputs=("p_v",))
     assert abs(res.probabilities["p_v"].z(exact)) < Z
     # the placement points: z = cos(pi u), E[z^2] = 1/2 (area-uniform: 1/3)
     for mode, e2 in (("polar", 0.5), ("area", 1 / 3)):
-        pl = ThrowBounceTangle(placement=mode).placements(sphere(1.0), 1.5, seed=3, count=4096, outputs=("p_v",))
+        pl = base_model(placement=mode).placements(sphere(1.0), 1.5, seed=3, count=4096, outputs=("p_v",))
         z = pl.detail["z"] / 1.5
         assert np.allclose(np.sqrt(pl.detail["x"] ** 2 + pl.detail["y"] ** 2 + pl.detail["z"] ** 2), 1.5)
         assert abs((z**2).mean() - e2) < Z * (z**2).std() / math.sqrt(len(z))
@@ -286,7 +287,7 @@ def test_throw_limit_known_answer(distance, limit):
     # cos(psi_L) = (D^2 + L^2 - 1) / (2 D L) for D - 1 <= L <= sqrt(D^2 - 1)
     d = distance
     exact = 0.5 * (1 - (d * d + limit * limit - 1) / (2 * d * limit))
-    pair, smp, director, b, t = ThrowBounceTangle().kernel_arguments(sphere(1.0), d, ("p_v",))
+    pair, smp, director, b, t = base_model().kernel_arguments(sphere(1.0), d, ("p_v",))
     smp = smp._replace(throw_limit=limit)
     hits = [kt.tbt_samples(pair, smp, director, b, t, ks.chunk_key(3, c, 2), 25000)[:, kt.COLUMNS.index("hit")]
             for c in range(4)]
@@ -298,14 +299,14 @@ def test_throw_limit_known_answer(distance, limit):
 
 def test_throw_limit_r_ex():
     # spheres: every contact comes within sqrt(D^2 - 1) < D = R_ex, the limit never binds
-    a = ThrowBounceTangle().run(sphere(1.0), 1.5, seed=3, budget=budget(20000), outputs=("p_v",))
-    b = ThrowBounceTangle(throw_limit="r_ex").run(sphere(1.0), 1.5, seed=3, budget=budget(20000), outputs=("p_v",))
+    a = base_model().run(sphere(1.0), 1.5, seed=3, budget=budget(20000), outputs=("p_v",))
+    b = base_model(throw_limit="r_ex").run(sphere(1.0), 1.5, seed=3, budget=budget(20000), outputs=("p_v",))
     assert a.probabilities == b.probabilities
-    assert ThrowBounceTangle(throw_limit="r_ex").kernel_arguments(sphere(1.0), 1.5)[1].throw_limit == 1.5
+    assert base_model(throw_limit="r_ex").kernel_arguments(sphere(1.0), 1.5)[1].throw_limit == 1.5
     # a staple at R_ex below its size: some contacts lie beyond R_ex; the same throws, fewer hits
     p = staple(angle=60)
-    c = ThrowBounceTangle().run(p, 0.37, seed=3, budget=budget(20000)).probabilities
-    d = ThrowBounceTangle(throw_limit="r_ex").run(p, 0.37, seed=3, budget=budget(20000)).probabilities
+    c = base_model().run(p, 0.37, seed=3, budget=budget(20000)).probabilities
+    d = base_model(throw_limit="r_ex").run(p, 0.37, seed=3, budget=budget(20000)).probabilities
     assert d["p_v"].value < c["p_v"].value - Z * c["p_v"].stderr
 
 
@@ -326,14 +327,14 @@ def test_placement_centres_of_the_standard_staple():
 def test_placement_sphere_joins_the_chosen_centres(centre):
     p = staple(angle=60, twist=40)
     c = placement_centre(p, centre)
-    pl = ThrowBounceTangle(placement_centre=centre).placements(p, 0.37, seed=1, count=500, outputs=("p_v",))
+    pl = base_model(placement_centre=centre).placements(p, 0.37, seed=1, count=500, outputs=("p_v",))
     for k in range(0, len(pl.detail["x"]), 7):
         rot, x = pl.pose(k)
         assert np.linalg.norm(rot @ c + x - c) == pytest.approx(0.37, rel=1e-12)
     # a symmetric rod: all centres coincide, and so do the estimates
     rod = staple(angle=180)
-    a = ThrowBounceTangle().run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
-    b = ThrowBounceTangle(placement_centre=centre).run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
+    a = base_model().run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
+    b = base_model(placement_centre=centre).run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
     assert a["p_v"].value == pytest.approx(b["p_v"].value, abs=1e-12)
 
 
@@ -346,7 +347,7 @@ def test_placement_sphere_joins_the_chosen_centres(centre):
 ])
 def test_bad_reading_options_exit_2_naming_the_key(key, value, tmp_path):
     with pytest.raises(InputError, match=f"model.{key}"):
-        ThrowBounceTangle(**{key: value})
+        base_model(**{key: value})
     proc = subprocess.run([sys.executable, "-m", "meshstaple.cli", "run", "configs/standard_staple.yaml", "--set",
                            f"model.{key}={value}"], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
@@ -375,7 +376,7 @@ def test_all_readings_through_the_pipeline_with_their_notes():
 @pytest.mark.parametrize("kwargs", [dict(angle=0.5, leg=0.4), dict(leg=1e-3), dict(diameter=1e-4), dict(diameter=0.3),
                                     dict(leg=3.0, angle=100)])
 def test_extreme_designs_under_every_reading(kwargs):
-    res = ThrowBounceTangle(**READING).run(staple(**kwargs), 0.4, seed=3, budget=budget(6000))
+    res = base_model(**READING).run(staple(**kwargs), 0.4, seed=3, budget=budget(6000))
     for key, e in res.probabilities.items():
         if key == "p_et" and res.probabilities["p_e"].value == 0:
             assert math.isnan(e.value)
@@ -386,7 +387,7 @@ def test_extreme_designs_under_every_reading(kwargs):
 @pytest.mark.parametrize("scale", [1e-6, 1e6])
 def test_readings_are_scale_invariant(scale):
     p = staple(angle=60)
-    model = ThrowBounceTangle(**READING)
+    model = base_model(**READING)
     a = model.run(p, 0.37, seed=2, budget=budget(4096)).probabilities
     b = model.run(p.scaled(scale), 0.37 * scale, seed=2, budget=budget(4096)).probabilities
     for key in a:

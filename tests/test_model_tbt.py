@@ -14,8 +14,9 @@ import pytest
 from meshstaple._kernels import tbt as kt
 from meshstaple._kernels.sampling import chunk_key
 from meshstaple.model.montecarlo import Budget
-from meshstaple.model.tbt import ThrowBounceTangle, bounce, engaged, throw
+from meshstaple.model.tbt import bounce, engaged, throw
 from meshstaple.particle import sphere, staple
+from tests.base_reading import base_model
 
 Z = 3.0
 LINKED_R = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [1.0, 0.0, 0.0]])
@@ -33,7 +34,7 @@ def budget(n, chunk=4096):
 def test_sphere_visibility_is_the_cone_solid_angle(distance, directions):
     # two unit spheres: R = (d1 + d2) / 2 = 1, Omega = 2 pi (1 - sqrt(1 - (R/r)^2))
     exact = 0.5 * (1.0 - math.sqrt(1.0 - (1.0 / distance) ** 2))
-    res = ThrowBounceTangle(directions=directions).run(sphere(1.0), distance, seed=3, budget=budget(100000),
+    res = base_model(directions=directions).run(sphere(1.0), distance, seed=3, budget=budget(100000),
                                                        outputs=("p_v",))
     assert abs(res.probabilities["p_v"].z(exact)) < Z
     assert res.rejection_rate == 0.0
@@ -51,7 +52,7 @@ def test_throw_stage_known_distance():
 @pytest.mark.parametrize("kwargs", [dict(angle=180), dict(angle=0, leg=0.4), dict(angle=0, leg=0.5)])
 def test_rods_never_engage(kwargs):
     p = staple(**kwargs)
-    res = ThrowBounceTangle().run(p, 0.4, seed=1, budget=budget(40000))
+    res = base_model().run(p, 0.4, seed=1, budget=budget(40000))
     assert res.probabilities["p_v"].value > 0.1
     assert res.probabilities["p_e"].value == 0.0 and res.probabilities["p_t"].value == 0.0
 
@@ -75,7 +76,7 @@ def test_hand_built_bounces():
 
 def test_stages_run_only_when_needed():
     p = staple()
-    model = ThrowBounceTangle()
+    model = base_model()
     only_throw = kt.tbt_samples(*model.kernel_arguments(p, 0.38, ("p_v",)), chunk_key(1, 0), 5000)
     full = kt.tbt_samples(*model.kernel_arguments(p, 0.38, ("p_t",)), chunk_key(1, 0), 5000)
     hit, engaged, trapped = (kt.COLUMNS.index(c) for c in ("hit", "engaged", "trapped"))
@@ -86,15 +87,15 @@ def test_stages_run_only_when_needed():
 
 def test_one_and_many_directions_agree():
     p = staple(angle=60)
-    one = ThrowBounceTangle(directions=1).run(p, 0.37, seed=1, budget=budget(120000)).probabilities
-    many = ThrowBounceTangle(directions=8).run(p, 0.37, seed=2, budget=budget(30000)).probabilities
+    one = base_model(directions=1).run(p, 0.37, seed=1, budget=budget(120000)).probabilities
+    many = base_model(directions=8).run(p, 0.37, seed=2, budget=budget(30000)).probabilities
     for key in ("p_v", "p_e", "p_et", "p_t"):
         assert abs(one[key].value - many[key].value) < Z * math.hypot(one[key].stderr, many[key].stderr), key
 
 
 def test_standard_errors_match_the_spread_over_seeds():
     p = staple(angle=60)
-    runs = [ThrowBounceTangle().run(p, 0.37, seed=s, budget=budget(8192)).probabilities for s in range(24)]
+    runs = [base_model().run(p, 0.37, seed=s, budget=budget(8192)).probabilities for s in range(24)]
     for key in ("p_v", "p_e", "p_et", "p_t"):
         values = np.array([r[key].value for r in runs])
         reported = np.mean([r[key].stderr for r in runs])
@@ -109,7 +110,7 @@ def test_same_seed_same_numbers_whatever_the_threads():
     try:
         for n in (1, threads):
             numba.set_num_threads(n)
-            out.append(ThrowBounceTangle().run(p, 0.36, seed=5, budget=budget(9000)).probabilities)
+            out.append(base_model().run(p, 0.36, seed=5, budget=budget(9000)).probabilities)
     finally:
         numba.set_num_threads(threads)
     assert out[0] == out[1]
@@ -119,13 +120,13 @@ def test_pancaked_flat_staples_cannot_engage():
     # beta = 0 and 180: every branch lies in a horizontal plane, parallel to every net
     for twist in (0.0, 180.0):
         p = staple(angle=60, twist=twist)
-        res = ThrowBounceTangle(orientation="pancake").run(p, 0.37, seed=1, budget=budget(30000))
+        res = base_model(orientation="pancake").run(p, 0.37, seed=1, budget=budget(30000))
         assert res.probabilities["p_e"].value == 0.0
 
 
 def test_target_rse_holds_for_each_output():
     p = staple(angle=60)
-    res = ThrowBounceTangle().run(p, 0.37, seed=1, budget=Budget(target_rse=0.02, chunk=2048),
+    res = base_model().run(p, 0.37, seed=1, budget=Budget(target_rse=0.02, chunk=2048),
                                   outputs=("p_v", "p_t"))
     assert res.stats.stop == "target_rse"
     assert all(e.rse <= 0.02 for e in res.probabilities.values())
@@ -134,8 +135,8 @@ def test_target_rse_holds_for_each_output():
 @pytest.mark.parametrize("scale", [1e-6, 1e6])
 def test_scale_invariance(scale):
     p = staple(angle=60)
-    a = ThrowBounceTangle().run(p, 0.37, seed=2, budget=budget(6000)).probabilities
-    b = ThrowBounceTangle().run(p.scaled(scale), 0.37 * scale, seed=2, budget=budget(6000)).probabilities
+    a = base_model().run(p, 0.37, seed=2, budget=budget(6000)).probabilities
+    b = base_model().run(p.scaled(scale), 0.37 * scale, seed=2, budget=budget(6000)).probabilities
     for key in a:
         assert b[key].value == pytest.approx(a[key].value, rel=1e-9, abs=1e-12), key
 
@@ -171,10 +172,10 @@ def test_extreme_designs_run_the_full_model(kwargs):
 
 def test_placement_centre_box_equals_centroid_for_a_symmetric_rod():
     rod = staple(angle=180)
-    a = ThrowBounceTangle().run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
-    b = ThrowBounceTangle(placement_centre="box").run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
+    a = base_model().run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
+    b = base_model(placement_centre="box").run(rod, 0.5, seed=4, budget=budget(8192)).probabilities
     assert a["p_v"].value == pytest.approx(b["p_v"].value, abs=1e-12)
     p = staple(angle=60)
-    c = ThrowBounceTangle(placement_centre="box").run(p, 0.37, seed=4, budget=budget(8192)).probabilities
-    d = ThrowBounceTangle().run(p, 0.37, seed=4, budget=budget(8192)).probabilities
+    c = base_model(placement_centre="box").run(p, 0.37, seed=4, budget=budget(8192)).probabilities
+    d = base_model().run(p, 0.37, seed=4, budget=budget(8192)).probabilities
     assert c["p_v"].value != d["p_v"].value

@@ -26,8 +26,9 @@ from meshstaple._kernels import traps
 from meshstaple._kernels.overlap import matrix9
 from meshstaple._kernels.rotations import uniform_rotations
 from meshstaple.engine.capsule import CapsuleBackend
-from meshstaple.model.tbt import ThrowBounceTangle, capsule_pair
+from meshstaple.model.tbt import capsule_pair
 from meshstaple.particle import barbed_staple, staple, zshape
+from tests.base_reading import base_model
 
 ENGINE = CapsuleBackend()
 DESIGNS = {
@@ -88,7 +89,7 @@ def test_stages_equal_engine_queries_on_random_and_grazing_poses(name):
 def test_sampled_placements_equal_engine_queries(name, directions):
     """The model's own placements: contact distance, point and normal and engagement, from the engine."""
     p = DESIGNS[name]
-    model = ThrowBounceTangle(directions=directions)
+    model = base_model(directions=directions)
     pl = model.placements(p, 0.38, seed=3, chunk=4096, index=0, first=0, count=600)
     d = pl.detail
     rows = np.flatnonzero(d["hit"] == 1.0)
@@ -215,7 +216,7 @@ def test_trap_events_against_stepping_the_engine():
     """Renewed contact s_c and loss of engagement s_e, from intervals, against static queries on a fine grid."""
     p = staple(angle=60)
     pair = capsule_pair(p)
-    model = ThrowBounceTangle()
+    model = base_model()
     pl = model.placements(p, 0.37, seed=11, chunk=4096, index=0, first=0, count=1500)
     d = pl.detail
     rows = np.flatnonzero(d["engaged"] == 1.0)[:60]
