@@ -82,6 +82,11 @@ class ExportReport:
     watertight : bool
         Whether the written mesh is closed.
     copies : int
+    placement : (4, 4) float
+        The affine map from the particle's design coordinates to the file's
+        coordinates of the first copy (scale, lay-flat rotation and shift,
+        file unit): what carries its nets into the file's frame
+        (:meth:`file_points`).
     """
 
     path: Path
@@ -89,6 +94,12 @@ class ExportReport:
     volume: float
     watertight: bool
     copies: int
+    placement: np.ndarray | None = None
+
+    def file_points(self, points) -> np.ndarray:
+        """Design-frame points (k, 3) carried to the file's coordinates of the first copy."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        return pts @ self.placement[:3, :3].T + self.placement[:3, 3]
 
 
 def export_particle(
@@ -152,12 +163,18 @@ def export_particle(
     # lay out a copy of unit size: trimesh's hull and merging tolerances are absolute, so the frame and the
     # plate are computed where they hold, then scaled to millimetres
     one.apply_scale(1.0 / size)
-    _lay_flat(one)
+    flat = _lay_flat(one)
     gap = 0.1 * float(one.extents.max()) if gap is None else float(gap) / (size * scale)
     plate = _arrange(one, int(copies), gap, progress)
     plate = _collapse_short_edges(plate, 2.0**-22 * float(np.abs(plate.bounds).max()))
     plate.apply_scale(size * scale)
-    report = ExportReport(path, len(plate.faces), float(plate.volume), bool(plate.is_watertight), int(copies))
+    # design -> body frame (origin at the centroid) -> unit size -> laid flat -> mm -> file unit
+    to_body = np.eye(4)
+    to_body[:3, 3] = -particle.centroid
+    placement = (np.diag([fmt.per_mm * size * scale] * 3 + [1.0]) @ flat @ np.diag([1.0 / size] * 3 + [1.0])
+                 @ to_body)
+    report = ExportReport(path, len(plate.faces), float(plate.volume), bool(plate.is_watertight), int(copies),
+                          placement)
     plate.apply_scale(fmt.per_mm)
     try:
         plate.export(path, file_type=fmt.file_type)
@@ -166,12 +183,15 @@ def export_particle(
     return report
 
 
-def _lay_flat(mesh: trimesh.Trimesh) -> None:
-    """Turn ``mesh`` in place into its resting frame, with bounds from 0."""
+def _lay_flat(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Turn ``mesh`` in place into its resting frame, with bounds from 0; returns the (4, 4) transform applied."""
     transform = np.eye(4)
     transform[:3, :3] = resting_frame(mesh)[0]
     mesh.apply_transform(transform)
-    mesh.apply_translation(-mesh.bounds[0])
+    shift = -mesh.bounds[0]
+    mesh.apply_translation(shift)
+    transform[:3, 3] = shift
+    return transform
 
 
 def _arrange(mesh: trimesh.Trimesh, copies: int, gap: float, progress=None) -> trimesh.Trimesh:

@@ -138,10 +138,11 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
                                           "meshstaple sweep")
     stages = needed_stages(outputs)
     budget = Budget(sampling.samples, sampling.target_rse, sampling.time_budget, sampling.chunk)
-    if stages["throw"] and not particle.is_round:
-        raise InputError("model.outputs", "p_v, p_e, p_et, p_t and phi_t need the exact capsule engine: "
-                         "a round cross-section")
     notes = []
+    if stages["throw"]:
+        from meshstaple.model.tbt import ThrowBounceTangle
+
+        ThrowBounceTangle.from_spec(model, sampling).check(particle)  # bad readings fail before V_ex runs
     vex_model = ExcludedVolume(
         estimator=sampling.estimator,
         orientation=model.orientation,
