@@ -31,7 +31,9 @@ def roundtrip(section: str, folder: Path, samples: int, segments: int = 16) -> d
     # the nets, carried into the file's frame like the surface
     surface = load_mesh_particle(path, nets=[report.file_points(net).tolist() for net in design.nets],
                                  reference_length=design.reference_length)
-    config = Config(model=ModelSpec(outputs=OUTPUTS, crossing="surface"),
+    # the default sector trap follows a branch's centreline through the net; a surface has none, so both
+    # runs name the blocked trap (the mesh engine refuses a corner-following trap on a solid branch)
+    config = Config(model=ModelSpec(outputs=OUTPUTS, crossing="surface", trap="blocked"),
                     sampling=SamplingSpec(samples=samples, seed=1, backend="mesh", segments=segments))
     return {"generated": run_particle(design, config).results, "imported": run_particle(surface, config).results}
 

@@ -1,0 +1,5 @@
+"""``python -m meshstaple``: the command line (meshstaple.cli)."""
+
+from meshstaple.cli import main
+
+raise SystemExit(main())
