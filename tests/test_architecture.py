@@ -21,7 +21,7 @@ LAYERS = [
     ("meshstaple.analysis",),
     ("meshstaple.optimize",),
     ("meshstaple.plots",),
-    ("meshstaple.cli",),
+    ("meshstaple.cli", "meshstaple.__main__"),
 ]
 
 
