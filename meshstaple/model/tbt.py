@@ -181,8 +181,9 @@ def placement_centre(particle: Particle, centre: str) -> np.ndarray:
     """The point of a particle that the placement sphere joins, in its body frame, (3,) float.
 
     ``centroid``: the reference point (length-weighted backbone centroid);
-    ``box``: the centre of the backbone's bounding box; ``crown``: the
-    midpoint of the crown edge (:func:`meshstaple.particle.orient.crown_edge`);
+    ``box``: the centre of the backbone's bounding box (of the surface's,
+    for an imported surface without backbone); ``crown``: the midpoint of
+    the crown edge (:func:`meshstaple.particle.orient.crown_edge`);
     ``vertex_mean``: the mean of the backbone nodes.
     """
     _choice("model.placement_centre", centre, CENTRES)
@@ -190,8 +191,14 @@ def placement_centre(particle: Particle, centre: str) -> np.ndarray:
         return np.zeros(3)
     if centre == "box":
         pts = particle.body_segments.reshape(-1, 3)
+        if len(pts) == 0 and particle.surface is not None:
+            pts = np.asarray(particle.surface.vertices) - particle.centroid
+        if len(pts) == 0:
+            pts = particle.body_nodes
         return 0.5 * (pts.min(axis=0) + pts.max(axis=0))
     if centre == "vertex_mean":
+        if len(particle.body_nodes) == 0:
+            raise InputError("model.placement_centre", f"'vertex_mean' needs backbone nodes; {particle.kind!r} has none")
         return particle.body_nodes.mean(axis=0)
     from meshstaple.particle.orient import crown_edge
 
