@@ -10,8 +10,8 @@ points c), particle j is seen from i's body frame: :math:`r = R_i^T R_j`,
 * **j hangs from i**: translating j straight down relative to i,
   :math:`b = R_i^T (0, 0, -1)`, j runs into i before the engagement is lost,
   :math:`s_c < s_e`: the ``blocked`` trap test of Eq. 7
-  (:func:`~meshstaple._kernels.traps.recontact`,
-  :func:`~meshstaple._kernels.traps.escape`) with the bounce direction fixed
+  (:func:`~meshstaple._kernels.traps.renewed_contact`,
+  :func:`~meshstaple._kernels.traps.lost_engagement`) with the bounce direction fixed
   to gravity. Lifting i, j then comes along.
 
 The kernel takes the grouped :class:`~meshstaple._kernels.tbt.Pair`, so it is
@@ -28,7 +28,7 @@ import numpy as np
 
 from meshstaple._kernels.nets import pose_engagement
 from meshstaple._kernels.overlap import chain_min_dist2
-from meshstaple._kernels.traps import escape, recontact
+from meshstaple._kernels.traps import lost_engagement, renewed_contact
 
 __all__ = ["links_block"]
 
@@ -74,6 +74,6 @@ def links_block(pair, rot1, pos1, rot2, pos2, pairs, start, stop, engaged, hangs
         engaged[p] = fseg >= 0 and back
         hangs[p] = False
         if engaged[p]:
-            s_c = recontact(pair, r, t[0], t[1], t[2], b[0], b[1], b[2])[0]
+            s_c = renewed_contact(pair, r, t[0], t[1], t[2], b[0], b[1], b[2])
             if s_c < np.inf:
-                hangs[p] = s_c < escape(pair, r, t[0], t[1], t[2], b[0], b[1], b[2], los, his, at0)
+                hangs[p] = s_c < lost_engagement(pair, r, t[0], t[1], t[2], b[0], b[1], b[2], los, his, at0)
