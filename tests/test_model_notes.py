@@ -31,15 +31,16 @@ def test_sphere_target_stops_on_what_it_can_have():
     assert not unexplained(res)
 
 
-def test_sphere_on_the_mesh_engine_rejects_every_placement_and_says_why():
-    """The mesh engine's inscribed sphere has a smaller V_ex, so R_ex < d: every exact-capsule placement overlaps."""
+def test_sphere_on_the_mesh_engine_places_on_its_own_inscribed_solid():
+    """The mesh engine's inscribed sphere has a smaller V_ex, so R_ex < d. Since the throw stage runs on
+    the same meshes (issue 11), placements at that R_ex overlap only in part: p_v is defined and meets
+    its target, and only p_et, which needs catch nets, is undefined, with its note."""
     res = run(SPHERE, samples=10**8, target_rse=0.05, backend="mesh", segments=8, chunk=4096)
     assert res.results["r_ex"].value < 0.2
-    assert res.extra["rejection_rate"] == 1.0
+    assert 0.0 < res.extra["rejection_rate"] < 1.0
     tbt = res.stages["tbt"]
-    assert tbt.stop == "unreachable" and tbt.target_met is False and tbt.samples < 10**5
-    assert any("cannot be met" in n for n in res.notes)
-    assert any(n.startswith("p_v, p_e, p_et, p_t, phi_t are undefined") and "inscribed" in n for n in res.notes)
+    assert tbt.stop == "target_rse" and tbt.target_met and tbt.samples < 10**5
+    assert any(n.startswith("p_et is undefined") and "catch nets" in n for n in res.notes)
     assert not unexplained(res)
 
 

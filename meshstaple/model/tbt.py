@@ -538,10 +538,12 @@ class ThrowBounceTangle:
             ``sampling.backend``: ``capsule`` for a particle that is not
             round. ``model.trap``: a corner-following rule (corner, wedged,
             sector) with the solid as the branch on the mesh engine, which
-            has no branch centreline to follow.
+            has no branch centreline to follow (for a particle with catch nets).
         """
         engine = engine_name(particle, self.backend)
-        if engine == "mesh" and self.trap in CORNER_TRAPS and solid_branches(particle, self.crossing):
+        # a particle without catch nets never engages, so its trap rule is never asked
+        if engine == "mesh" and self.trap in CORNER_TRAPS and particle.nets and solid_branches(particle,
+                                                                                               self.crossing):
             raise InputError("model.trap", f"{self.trap!r} follows a branch's centreline through the net; on the mesh "
                              "engine the branch of this run is the solid (crossing 'surface' or a surface without "
                              "backbone): use trap 'blocked'")

@@ -41,6 +41,7 @@ import csv
 import json
 import math
 import sqlite3
+import time
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
@@ -163,7 +164,7 @@ class Store:
         self._db = None
         with self._guard():
             self._db = sqlite3.connect(str(self.path), timeout=60.0, isolation_level=None)
-            self._db.execute("PRAGMA journal_mode=WAL")
+            self._wal()
             self._db.execute("PRAGMA synchronous=FULL")
             if create:
                 self._create()
@@ -173,6 +174,19 @@ class Store:
             self.close()
             what = "no designs table" if not self._columns else f"its designs table has no {', '.join(missing[:3])}"
             raise InputError(str(self.path), f"not a meshstaple store: {what}")
+
+    def _wal(self, tries: int = 600) -> None:
+        """Switch to write-ahead logging. Two processes opening a new file at once can meet a lock
+        that SQLite reports at once instead of waiting on (the change of journal mode takes it), so
+        the switch is retried for up to a minute."""
+        for attempt in range(tries):
+            try:
+                self._db.execute("PRAGMA journal_mode=WAL")
+                return
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) or attempt == tries - 1:
+                    raise
+                time.sleep(0.1)
 
     @contextmanager
     def _guard(self):
