@@ -437,3 +437,16 @@ def test_rqmc_refuses_euler_orientations():
 
     with pytest.raises(InputError, match="sampling.estimator: rqmc maps its points to Haar rotations"):
         ExcludedVolume(estimator="rqmc", orientation="euler").run(staple(), seed=1)
+
+
+def test_the_python_api_defaults_to_the_configs_reading():
+    """ThrowBounceTangle's keyword defaults and the model declaration's defaults name the same reading."""
+    import inspect
+
+    from meshstaple.config import ModelSpec
+    from meshstaple.model.tbt import ThrowBounceTangle
+
+    params = inspect.signature(ThrowBounceTangle).parameters
+    for key in ("orientation", "pancake_rule", "bounce", "bounce_cone", "trap", "placement_centre", "weighting",
+                "crossing", "placement", "throw_limit"):
+        assert params[key].default == ModelSpec.default(key), key
