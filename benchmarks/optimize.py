@@ -20,9 +20,17 @@ cores and prints a markdown table, the one docs/optimize.md quotes.
     give the stored numbers exactly, so a map made by other code is refused.
     The optimizer searches the map's own extent with the map's particle and
     model sections. It reports the optimum's value and location against the
-    map's, the same-precision value of the map's optimum design, and the CPU
-    and wall time against the targets (<= 10 % of the map's CPU time,
-    <= 85 s on 2 cores).
+    map's, and the CPU time against the target (<= 10 % of the map's CPU
+    time; the wall time is printed with the load). The map's CPU time is
+    ``--map-cpu``, the workers' CPU seconds that ``benchmarks/design_map.py``
+    prints; without it the sum of the designs' wall times stands in, which
+    on a loaded machine overstates the CPU (and is labelled so).
+
+    Two references for "within 1 % of the map's optimum" are printed and
+    judged apart: the map's fitted optimum (value ± its error, what the map
+    reports), and the best designs of the map (``--top`` raw cells and the
+    fitted optimum's design) run again at the winner's sample count with the
+    same seed policy, which removes most of the raw cells' selection bias.
 ``4d``, ``barbed``
     The optimum with its uncertainty, and the standard staple and the
     paper's (43 deg, w/l 0.43) staple run at the winner's sample count with
@@ -54,10 +62,12 @@ from meshstaple.model.pipeline import run_config  # noqa: E402
 from meshstaple.optimize.run import run_optimize  # noqa: E402
 from meshstaple.sweep.grid import design_seed, expand  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from tbt import load  # noqa: E402  (the load average, as benchmarks/design_map.py prints it)
+
 CASES = {"4d": ROOT / "configs/optimize/staple_4d.yaml", "barbed": ROOT / "configs/optimize/barbed_staple.yaml"}
 MAP_OPTIMIZER = ROOT / "configs/optimize/theta_leg.yaml"
 MAP_CONFIG = ROOT / "configs/paper/fig13_design_map.yaml"
-TARGET_WALL_S = 85.0
 TARGET_CPU_SHARE = 0.10
 REFERENCES = {"standard staple (90°, w/l 0.5)": {"kind": "staple", "crown": 1.0, "leg": 0.5, "angle": 90.0,
                                                   "twist": 0.0, "diameter": 0.035},
@@ -161,6 +171,20 @@ def _check_map_code(map_cfg, rows, opt) -> None:
     print(f"map check: {len(near)} cells near the optimum run again give the stored numbers exactly")
 
 
+def _check_same_model(cfg, rows, samples: int) -> None:
+    """The optimizer's design of the map's best cell, at the map's samples, must be that cell's design (same hash)."""
+    from meshstaple.optimize.space import Space
+
+    r = max((r for r in rows if r["phi_t"] is not None), key=lambda r: r["phi_t"])
+    design = Space(cfg).design({"particle.angle": r["particle.angle"], "particle.leg": r["particle.leg"]}, samples)
+    if design.key != r["config_hash"] or design.seed != r["seed"]:
+        sys.exit(f"the optimizer's design of the map cell theta = {r['particle.angle']}, w/l = {r['particle.leg']} "
+                 f"is {design.key} (seed {design.seed}), the map's {r['config_hash']} (seed {r['seed']}): "
+                 "the optimizer would not run the map's model")
+    print("model check: the optimizer's design of the map's best cell at the map's samples is the map's design "
+          "(same config hash and seed)")
+
+
 def case_map(args) -> None:
     from meshstaple.analysis.optimum import map_optimum
 
@@ -169,8 +193,13 @@ def case_map(args) -> None:
     rows = _map_rows(map_cfg, Path(args.map), args.run_map, args.workers)
     opt_map = map_optimum(rows, "phi_t", bootstrap=args.bootstrap)
     _check_map_code(map_cfg, rows, opt_map)
-    map_cpu = sum(r["wall_s"] for r in rows)
+    if args.map_cpu:
+        map_cpu, map_cpu_what = args.map_cpu, "the map's measured CPU time, --map-cpu"
+    else:
+        map_cpu = sum(r["wall_s"] for r in rows)
+        map_cpu_what = "sum of the designs' wall times: no --map-cpu given; above the CPU time on a loaded machine"
     print(opt_map.describe())
+    load_start = load()
 
     raw = yaml.safe_load(MAP_OPTIMIZER.read_text())
     raw["particle"], raw["model"] = map_raw["particle"], map_raw["model"]
@@ -180,6 +209,7 @@ def case_map(args) -> None:
     cfg_path.parent.mkdir(parents=True, exist_ok=True)
     cfg_path.write_text(yaml.safe_dump(raw, sort_keys=False))
     cfg = load_config(cfg_path, overrides(args))
+    _check_same_model(cfg, rows, map_cfg.sampling.samples)
     store = fresh_store(Path(args.out) / "theta_leg.optuna.sqlite", args.resume)
     report = run_optimize(cfg, store, Path(args.out) / "theta_leg", workers=args.workers, log=print)
     print(report.describe())
@@ -214,19 +244,49 @@ def case_map(args) -> None:
               f"{(ours - x) / xe:+.1f} map stat s.e., {(ours - x) / tot:+.1f} with the map's fit systematics, "
               f"{(ours - x) / both:+.1f} with the optimizer's fit errors too |")
     share = report.cpu_s / map_cpu if map_cpu else math.nan
-    print(f"| CPU time | {map_cpu:.0f} core-s (sum over the designs) | {report.cpu_s:.1f} s (driver and workers) | "
-          f"{100 * share:.1f} % of the map (target ≤ {100 * TARGET_CPU_SHARE:.0f} %) |")
-    print(f"| wall time on {report.executor} | | {report.wall_s:.1f} s | target ≤ {TARGET_WALL_S:.0f} s |")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(f"| CPU time | {map_cpu:.0f} s ({map_cpu_what}) | {report.cpu_s:.1f} s (driver and workers, "
+          f"{report.driver_cpu_s:.1f} s in the driver) | {100 * share:.1f} % of the map (target ≤ "
+          f"{100 * TARGET_CPU_SHARE:.0f} %) |")
+    print(f"| wall time on {report.executor} | | {report.wall_s:.1f} s at load {load_start} → {load()} | "
+          f"the CPU target on {cores} idle cores: ≤ {TARGET_CPU_SHARE * map_cpu / cores:.0f} s |")
+
+    # the map's best designs against the winner, at the winner's precision (the raw cells are biased by selection)
+    best = sorted((r for r in rows if r["phi_t"] is not None), key=lambda r: -r["phi_t"])[:args.top]
+    print(f"\nthe map's {len(best)} best cells (their {map_cfg.sampling.samples}-sample values are biased upward by the "
+          f"selection) and the fitted optimum's design, run again at the winner's {w.samples} samples:\n\n| design | θ [°] | w/l | φ_t map cell "
+          "| φ_t at the winner's precision | fitted map optimum / design |\n|---|---|---|---|---|---|")
+    again = []
+    for i, r in enumerate(best, 1):
+        wl = r["particle.leg"] / r["particle.crown"]
+        e = at_same_precision(raw, {**map_raw["particle"], "angle": r["particle.angle"], "leg": r["particle.leg"]},
+                              w.samples, cfg.sampling.seed, "phi_t")
+        again.append(e)
+        ratio = opt_map.value / e.value
+        print(f"| map cell {i} | {r['particle.angle']:.4g} | {wl:.4g} | {pm(r['phi_t'], r['phi_t_stderr'])} | "
+              f"{pm(e.value, e.stderr)} | {pm(ratio, ratio * math.hypot(opt_map.value_err / opt_map.value, e.stderr / e.value), 4)} |")
+    ratio = opt_map.value / same.value
+    print(f"| fitted map optimum | {opt_map.x:.4g} | {opt_map.y:.4g} | | {pm(same.value, same.stderr)} | "
+          f"{pm(ratio, ratio * math.hypot(opt_map.value_err / opt_map.value, same.stderr / same.value), 4)} |")
+    top = max(again + [same], key=lambda e: e.value)
+    gap = (top.value - opt_map.value) / top.value
+    rel_top = (w.value - top.value) / top.value
+    z_top = (w.value - top.value) / math.hypot(w.stderr, top.stderr)
+    print(f"\nthe fitted map optimum is {100 * gap:+.2f} % below the best of these designs at the winner's precision "
+          f"({pm(top.value, top.stderr)}); the winner is {100 * rel_top:+.2f} % ({z_top:+.1f} s.e.) from it")
+
     within = abs(rel) <= 0.01
     print("\n".join(describe_run(report)))
     if overrides(args) or args.resume:
         print("targets not judged: --trials, --time-budget, --samples or --resume")
     else:
-        print(f"targets: value within 1 % of the map's: {'met' if within else 'NOT met'}; location within 2 s.e. "
+        print(f"targets: value within 1 % of the map's fitted optimum: {'met' if within else 'NOT met'} "
+              f"({100 * rel:+.2f} %); within 1 % of the map's best design at the same precision: "
+              f"{'met' if abs(rel_top) <= 0.01 else 'NOT met'} ({100 * rel_top:+.2f} %); location within 2 s.e. "
               f"of the map's (its stat and fit systematics): {'met' if all(a for a, _ in located.values()) else 'NOT met'}"
               f" (with the optimizer's fit errors too: {'met' if all(b for _, b in located.values()) else 'NOT met'})"
-              f"; CPU <= 10 % of the map: {'met' if share <= TARGET_CPU_SHARE else 'NOT met'}; wall <= 85 s: "
-              + ("met" if report.wall_s <= TARGET_WALL_S else "NOT met"))
+              f"; CPU <= 10 % of the map: {'met' if share <= TARGET_CPU_SHARE else 'NOT met'}"
+              + ("" if args.map_cpu else " (against the designs' wall-time sum, not a measured CPU time)"))
 
 
 # -- beyond the map --------------------------------------------------------------------------
@@ -236,8 +296,10 @@ def case_beyond(name: str, args) -> None:
     cfg = load_config(path, overrides(args))
     raw = yaml.safe_load(path.read_text())
     store = fresh_store(Path(args.out) / f"{cfg.name}.optuna.sqlite", args.resume)
+    load_start = load()
     report = run_optimize(cfg, store, Path(args.out) / cfg.name, workers=args.workers, log=print)
     print(report.describe())
+    print(f"load average {load_start} at the start, {load()} at the end")
     w, fit = report.race.winner, report.fit
     keys = cfg.optimize.keys
     objective = cfg.optimize.objective
@@ -265,6 +327,9 @@ def main(argv=None) -> int:
     parser.add_argument("--map", default=str(ROOT / "results/fig13_design_map.sqlite"), help="the design map's store")
     parser.add_argument("--map-config", default=str(MAP_CONFIG), help="the design map's sweep config")
     parser.add_argument("--run-map", action="store_true", help="run the map's missing designs first")
+    parser.add_argument("--map-cpu", type=float,
+                        help="the map's CPU seconds (the workers' CPU time benchmarks/design_map.py printed)")
+    parser.add_argument("--top", type=int, default=5, help="the map's best cells run again at the winner's precision")
     parser.add_argument("--out", default=str(ROOT / "results/optimize_benchmark"), help="stores and outputs")
     parser.add_argument("--resume", action="store_true", help="keep the optimization stores (default: start fresh)")
     parser.add_argument("--workers", type=int, help="local processes (default all cores)")
