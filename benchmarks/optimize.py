@@ -96,15 +96,37 @@ def fresh_store(path: Path, resume: bool) -> Path:
     return path
 
 
-def at_same_precision(base_raw: dict, particle: dict, samples: int, seed: int, objective: str):
-    """An objective estimate of a design at ``samples`` per stage, its seed from the design (sweep policy)."""
-    raw = {"particle": particle, "model": base_raw["model"],
-           "sampling": {**base_raw.get("sampling", {}), "samples": samples, "seed": seed}}
-    raw["sampling"].pop("target_rse", None)
-    raw["sampling"].pop("time_budget", None)
-    plain = parse_config(raw)
-    final = parse_config({**raw, "sampling": {**raw["sampling"], "seed": design_seed(seed, plain)}})
-    return run_config(final).results[objective]
+def at_same_precision(base_raw: dict, particles: list[dict], samples: int, seed: int, objective: str,
+                      workers=None) -> list:
+    """Objective estimates of designs at ``samples`` per stage, each seed from its design (sweep policy).
+
+    The designs run on the sweep's executor (``workers`` local processes, default all cores).
+    """
+    from types import SimpleNamespace
+
+    from meshstaple.sweep.grid import Design
+    from meshstaple.sweep.run import make_executor, results
+
+    designs = []
+    for i, particle in enumerate(particles):
+        raw = {"particle": particle, "model": base_raw["model"],
+               "sampling": {**base_raw.get("sampling", {}), "samples": samples, "seed": seed}}
+        raw["sampling"].pop("target_rse", None)
+        raw["sampling"].pop("time_budget", None)
+        plain = parse_config(raw)
+        final = parse_config({**raw, "sampling": {**raw["sampling"], "seed": design_seed(seed, plain)}})
+        designs.append(Design(i, (), final, final.sampling.seed, f"{i}-{final.hash()}"))
+    pool = make_executor(workers, todo=len(designs))
+    out = {}
+    try:
+        for design, outcome in results(pool, designs):
+            if "results" not in outcome or objective not in outcome["results"]:
+                sys.exit(f"design {design.config.particle} failed: {outcome.get('error') or outcome.get('rejected')}")
+            value, stderr, n = outcome["results"][objective]
+            out[design.index] = SimpleNamespace(value=value, stderr=stderr, n_samples=n)
+    finally:
+        pool.close(False)
+    return [out[i] for i in range(len(designs))]
 
 
 def pm(value, err, digits=4) -> str:
@@ -216,8 +238,11 @@ def case_map(args) -> None:
 
     w, fit = report.race.winner, report.fit
     crown = map_raw["particle"].get("crown", 1.0)
-    same = at_same_precision(raw, {**map_raw["particle"], "angle": opt_map.x, "leg": opt_map.y * crown}, w.samples,
-                             cfg.sampling.seed, "phi_t")
+    best = sorted((r for r in rows if r["phi_t"] is not None), key=lambda r: -r["phi_t"])[:args.top]
+    same, *again = at_same_precision(
+        raw, [{**map_raw["particle"], "angle": opt_map.x, "leg": opt_map.y * crown}]
+        + [{**map_raw["particle"], "angle": r["particle.angle"], "leg": r["particle.leg"]} for r in best],
+        w.samples, cfg.sampling.seed, "phi_t", args.workers)
     rel = (w.value - opt_map.value) / opt_map.value
     z_map = (w.value - opt_map.value) / math.hypot(w.stderr, opt_map.value_err)
     z_tot = (w.value - opt_map.value) / math.sqrt(w.stderr**2 + opt_map.value_err**2 + opt_map.value_sys**2)
@@ -252,16 +277,11 @@ def case_map(args) -> None:
           f"the CPU target on {cores} idle cores: ≤ {TARGET_CPU_SHARE * map_cpu / cores:.0f} s |")
 
     # the map's best designs against the winner, at the winner's precision (the raw cells are biased by selection)
-    best = sorted((r for r in rows if r["phi_t"] is not None), key=lambda r: -r["phi_t"])[:args.top]
     print(f"\nthe map's {len(best)} best cells (their {map_cfg.sampling.samples}-sample values are biased upward by the "
           f"selection) and the fitted optimum's design, run again at the winner's {w.samples} samples:\n\n| design | θ [°] | w/l | φ_t map cell "
           "| φ_t at the winner's precision | fitted map optimum / design |\n|---|---|---|---|---|---|")
-    again = []
-    for i, r in enumerate(best, 1):
+    for i, (r, e) in enumerate(zip(best, again), 1):
         wl = r["particle.leg"] / r["particle.crown"]
-        e = at_same_precision(raw, {**map_raw["particle"], "angle": r["particle.angle"], "leg": r["particle.leg"]},
-                              w.samples, cfg.sampling.seed, "phi_t")
-        again.append(e)
         ratio = opt_map.value / e.value
         print(f"| map cell {i} | {r['particle.angle']:.4g} | {wl:.4g} | {pm(r['phi_t'], r['phi_t_stderr'])} | "
               f"{pm(e.value, e.stderr)} | {pm(ratio, ratio * math.hypot(opt_map.value_err / opt_map.value, e.stderr / e.value), 4)} |")
@@ -308,8 +328,8 @@ def case_beyond(name: str, args) -> None:
     loc = " | ".join(f"{w.values[k]:.4g}" + (f" (fit {pm(fit.location[k], fit.location_err[k], 3)})"
                                              if fit is not None else "") for k in keys)
     print(f"| optimum ({cfg.particle.kind}) | {loc} | {pm(w.value, w.stderr)} | 1 |")
-    for label, particle in REFERENCES.items():
-        ref = at_same_precision(raw, particle, w.samples, cfg.sampling.seed, objective)
+    refs = at_same_precision(raw, list(REFERENCES.values()), w.samples, cfg.sampling.seed, objective, args.workers)
+    for (label, particle), ref in zip(REFERENCES.items(), refs):
         ratio = w.value / ref.value
         err = ratio * math.hypot(w.stderr / w.value, ref.stderr / ref.value)
         cells = " | ".join(f"{particle.get(k.partition('.')[2], '—')}" for k in keys)
