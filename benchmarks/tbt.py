@@ -19,16 +19,20 @@ warm caches:
 
 With ``--mesh``, also the mesh engine against the capsules in the same run:
 phi_t of the square thick staple (meshes, segments 32) beside the round one
-(capsules) to the same target, their throughput ratio, and the round
-staple on meshes of 16, 32 and 64 sides minus the capsules on common random
-numbers (the 1/n^2 table of docs/performance.md).
+(capsules) to the same target, and their throughput ratio. With
+``--convergence``, the round staple on meshes of n = 4 ... 128 sides against
+the capsules on common random numbers: first-contact deficit, outcome flip
+rates and paired differences of p_v ... p_t, with their log-log slopes (the
+1/n^2 tables of docs/performance.md; :func:`convergence`). ``--only`` skips
+the capsule stage and full-model tables.
 
-    python benchmarks/tbt.py [--cold] [--mesh]
+    python benchmarks/tbt.py [--cold] [--mesh] [--convergence] [--only]
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import resource
 import subprocess
@@ -158,6 +162,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cold", action="store_true", help="also time first runs with an empty numba cache")
     parser.add_argument("--mesh", action="store_true", help="also the mesh engine against the capsule engine")
+    parser.add_argument("--convergence", action="store_true",
+                        help="also the round staple on meshes of n sides against the capsules (the 1/n^2 law)")
+    parser.add_argument("--only", action="store_true", help="skip the capsule stage and full-model tables")
     args = parser.parse_args()
     yardstick_time()  # compile
     print(f"machine: {os.cpu_count()} cores, numba {numba.__version__} with {numba.get_num_threads()} threads, "
@@ -165,13 +172,15 @@ def main() -> None:
     t_yard = yardstick_time()
     print(f"yardstick: plain V_ex, {YARDSTICK_SAMPLES:,} samples, {t_yard:.3f} s "
           f"({YARDSTICK_SAMPLES / t_yard:,.0f} samples/s)")
-    stage_table()
-    full_model()
+    if not args.only:
+        stage_table()
+        full_model()
     if args.cold:
         cold_table()
     if args.mesh:
         mesh_against_capsule()
-        mesh_convergence()
+    if args.convergence:
+        convergence()
     print(f"\nload average at end: {load()}")
 
 
@@ -203,49 +212,176 @@ def mesh_against_capsule(target_rse: float = 0.05) -> None:
     print(f"\nthroughput ratio capsule / mesh: {rates['capsule'] / rates['mesh']:.1f} (load average {load()})")
 
 
-def mesh_convergence(n: int = 16384, segments=(16, 32, 64), batches: int = 32) -> None:
-    """Round staple: p_v ... p_t on meshes of n sides minus the exact capsules, on common random numbers.
+# -- the round staple on meshes of n sides against the exact capsules: the 1/n^2 law ---------------
 
-    Same seed, so the same placements, throws and bounces; the standard error of each difference is from
-    ``batches`` batch means of the paired runs.
+# placements per number of sides n, in CONVERGENCE_BATCHES chunks of the same keys on both engines
+CONVERGENCE_PLACEMENTS = {4: 65536, 8: 65536, 16: 32768, 32: 8192, 64: 4096}
+CONVERGENCE_BATCHES = 32
+CONVERGENCE_SEED = 7
+DEFICIT_ONLY = {128: 1024}  # too few placements for flips: the first-contact deficit only
+
+
+def convergence(placements=None, deficit_only=None, batches: int = CONVERGENCE_BATCHES) -> None:
+    """Round staple, d/l = 0.067: meshes of n sides against the exact capsules, on common random numbers.
+
+    The same seed gives both engines the same placements, throws and bounce draws (counter-based streams),
+    so every difference is the mesh's. Three measures, each per placement or per throw of the model itself
+    (``kt.tbt_detail``: its rows are ``kt.COLUMNS``, 0/1 with one throw per placement; its detail rows
+    carry each throw's first-contact distance):
+
+    * the first-contact deficit s_mesh - s_capsule along the throws that hit on both (the inscribed
+      meshes meet later), mean with its standard error, and max, beside r (1 - cos(pi/n));
+    * the flip rate: the fraction of placements whose outcome differs (hit: p_v; engaged: p_e; trapped:
+      p_t; trapped among placements engaged on both: p_et), binomial errors;
+    * the differences of the estimates p_v ... p_t with paired standard errors from ``batches`` batch
+      means, and their z-scores.
+
+    Slopes are weighted least-squares fits of log(measure) on log(n) (weights from the errors), with their
+    standard errors, over all n and between neighbouring n.
     """
-    import numpy as np
-
     from meshstaple._kernels import tbt as kt
     from meshstaple._kernels.sampling import chunk_key
     from meshstaple.model.montecarlo import Accumulator
     from meshstaple.model.outputs import REGISTRY
-    from meshstaple.model.tbt import STREAM, ThrowBounceTangle, ratio_product
+    from meshstaple.model.tbt import STREAM, ratio_product
 
+    placements = dict(CONVERGENCE_PLACEMENTS if placements is None else placements)
+    deficit_only = dict(DEFICIT_ONLY if deficit_only is None else deficit_only)
     p = staple(**MESH_DESIGN)
+    r = 0.5 * MESH_DESIGN["diameter"]
     r_ex = 0.45
     names = ("p_v", "p_e", "p_et", "p_t")
-    per = n // batches
+    col = {c: k for k, c in enumerate(kt.COLUMNS)}
+    dist = kt.DETAIL.index("distance")
 
-    def batch_estimates(model):
-        args = model.kernel_arguments(p, r_ex)
-        out = np.empty((batches, len(names)))
+    def detail(model, count):
+        """(rows, distances, wall s) of the first count / batches placements of chunks 0 .. batches - 1."""
+        args = model.kernel_arguments(p, r_ex, names)  # the detail rows hold distances when engagement runs
+        rows, dists = [], []
         t0 = time.perf_counter()
         for b in range(batches):
-            rows = kt.tbt_samples(*args, chunk_key(7, b, STREAM), per)
-            acc = Accumulator(len(kt.COLUMNS))
-            acc.add(rows)
-            out[b] = [ratio_product(acc, REGISTRY[o].ratios).value for o in names]
-        return out, time.perf_counter() - t0
+            got, det = kt.tbt_detail(*args, chunk_key(CONVERGENCE_SEED, b, STREAM), 0, count // batches)
+            rows.append(got)
+            dists.append(det[:, dist])
+        return np.concatenate(rows), np.concatenate(dists), time.perf_counter() - t0
 
-    cap, cap_wall = batch_estimates(ThrowBounceTangle(backend="capsule"))
-    print(f"\n## round staple d/l = 0.067: mesh minus capsule, common random numbers, {n} placements "
-          f"(load average {load()})\n")
-    print("| segments | " + " | ".join(f"d{o} (z)" for o in names) + " | wall ratio mesh/capsule |")
-    print("|---|" + "---|" * (len(names) + 1))
-    for seg in segments:
-        ThrowBounceTangle(backend="mesh", segments=seg).kernel_arguments(p, r_ex)  # build the mesh off the clock
-        mesh, wall = batch_estimates(ThrowBounceTangle(backend="mesh", segments=seg))
-        diff = mesh - cap
-        mean = np.nanmean(diff, axis=0)
-        se = np.nanstd(diff, axis=0, ddof=1) / np.sqrt(batches)
-        cells = [f"{m:+.2e} ({m / s:+.1f})" if s > 0 else f"{m:+.2e} (exact)" for m, s in zip(mean, se)]
-        print(f"| {seg} | " + " | ".join(cells) + f" | {wall / cap_wall:.0f} |")
+    def estimates(rows):
+        acc = Accumulator(len(kt.COLUMNS))
+        acc.add(rows)
+        return [ratio_product(acc, REGISTRY[o].ratios).value for o in names]
+
+    print(f"\n## round staple d/l = 0.067 on meshes of n sides against the capsules, common random numbers "
+          f"(seed {CONVERGENCE_SEED}, {numba.get_num_threads()} numba thread(s), load average {load()})")
+    deficit, flips, diffs, walls = {}, {}, {}, {}
+    for n in sorted(set(placements) | set(deficit_only)):
+        count = placements.get(n, deficit_only.get(n))
+        model = ThrowBounceTangle(backend="mesh", segments=n)
+        t0 = time.perf_counter()
+        model.pair(p)
+        build = time.perf_counter() - t0
+        rows, s, wall = detail(model, count)
+        cap, cap_s, cap_wall = detail(ThrowBounceTangle(backend="capsule"), count)
+        walls[n] = (count, build, wall, wall / cap_wall)
+        both = np.isfinite(s) & np.isfinite(cap_s)
+        gap = np.sort(s[both] - cap_s[both])
+        k = len(gap)
+        # the median's 68 % interval from the order statistics: ranks k/2 -+ sqrt(k)/2
+        lo, hi = gap[max(int(k / 2 - math.sqrt(k) / 2), 0)], gap[min(int(k / 2 + math.sqrt(k) / 2), k - 1)]
+        deficit[n] = dict(throws=k, mean=gap.mean(), se=gap.std(ddof=1) / math.sqrt(k), median=np.median(gap),
+                          median_se=0.5 * (hi - lo), max=gap[-1], min=gap[0], jumps=int((gap > r).sum()))
+        if n not in placements:
+            continue
+        hit, eng, trap = (col["hit"], col["engaged"], col["trapped"])
+        engaged_both = (rows[:, eng] > 0) & (cap[:, eng] > 0)
+        flips[n] = {
+            "p_v": ((rows[:, hit] != cap[:, hit]).sum(), count),
+            "p_e": ((rows[:, eng] != cap[:, eng]).sum(), count),
+            "p_et": ((rows[engaged_both, trap] != cap[engaged_both, trap]).sum(), int(engaged_both.sum())),
+            "p_t": ((rows[:, trap] != cap[:, trap]).sum(), count),
+            "accepted": ((rows[:, col["accepted"]] != cap[:, col["accepted"]]).sum(), count),
+        }
+        per = count // batches
+        d = np.array([np.subtract(estimates(rows[b * per:(b + 1) * per]), estimates(cap[b * per:(b + 1) * per]))
+                      for b in range(batches)])
+        diffs[n] = (np.nanmean(d, axis=0), np.nanstd(d, axis=0, ddof=1) / np.sqrt(batches), per,
+                    np.array(estimates(cap)))
+        print(f"  n = {n}: {count} placements, pair built in {build:.1f} s, run {wall:.0f} s", flush=True)
+
+    print(f"\nFirst-contact deficit Δs = s_mesh - s_capsule along the model's throws that hit on both "
+          f"(r = d/2 = {r}; median stderr: half its 68 % order-statistics interval; 'beyond r': throws whose "
+          f"contact moved by more than r, to another part of the particle):\n")
+    print("| n | throws | mean Δs / r | median Δs / r | max Δs / r | min Δs / r | beyond r | 1 - cos(π/n) | "
+          "median / (r(1 - cos(π/n))) |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n, g in deficit.items():
+        ref = 1.0 - math.cos(math.pi / n)
+        print(f"| {n} | {g['throws']} | {g['mean'] / r:.3e} ± {g['se'] / r:.1e} | {g['median'] / r:.3e} ± "
+              f"{g['median_se'] / r:.1e} | {g['max'] / r:.3e} | {g['min'] / r:.1e} | {g['jumps']} | {ref:.3e} | "
+              f"{g['median'] / r / ref:.3f} |")
+    ns = list(deficit)
+    for what in ("mean", "median"):
+        err = "se" if what == "mean" else "median_se"
+        print(("\n" if what == "mean" else "") + slope_line(f"{what} deficit", ns, [deficit[n][what] for n in ns],
+                                                           [deficit[n][err] for n in ns]))
+    print(slope_line("max deficit", ns, [deficit[n]["max"] for n in ns], None))
+    print(slope_line("yardstick 1 - cos(pi/n)", ns, [1.0 - math.cos(math.pi / n) for n in ns], None))
+
+    print("\nFlip rate: fraction of the same placements whose outcome differs (binomial stderr):\n")
+    keys = ("accepted", "p_v", "p_e", "p_et", "p_t")
+    print("| n | placements | " + " | ".join(f"{o} flips" for o in keys) + " |")
+    print("|---|---:|" + "---:|" * len(keys))
+    for n, f in flips.items():
+        cells = [f"{c}/{m} = {c / m:.2e} ± {math.sqrt(max(c, 1) * (1 - c / m)) / m:.1e}" for c, m in
+                 (f[o] for o in keys)]
+        print(f"| {n} | {f['p_v'][1]} | " + " | ".join(cells) + " |")
+    ns = list(flips)
+    for o in keys[1:]:
+        rate = [flips[n][o][0] / flips[n][o][1] for n in ns]
+        err = [math.sqrt(max(flips[n][o][0], 1) * (1 - rate[i])) / flips[n][o][1] for i, n in enumerate(ns)]
+        print(slope_line(f"{o} flip rate", ns, rate, err))
+
+    print(f"\nEstimates on meshes minus capsules, paired stderr from {batches} batch means (z):\n")
+    print("| n | placements per batch | " + " | ".join(f"Δ{o} (z)" for o in names) + " | capsule " + ", ".join(names) + " |")
+    print("|---|---:|" + "---|" * (len(names) + 1))
+    for n, (mean, se, k, cap) in diffs.items():
+        cells = [f"{m:+.2e} ({m / s:+.1f})" if s > 0 else f"{m:+.2e} (all batches equal)" for m, s in zip(mean, se)]
+        print(f"| {n} | {k} | " + " | ".join(cells) + " | " + ", ".join(f"{c:.4f}" for c in cap) + " |")
+    print("\nwall:")
+    for n, (count, build, wall, ratio) in walls.items():
+        print(f"  n = {n}: pair built in {build:.1f} s, {count} placements in {wall:.0f} s "
+              f"({ratio:.0f}x the capsules per placement)")
+
+
+def slope_line(what: str, ns, values, errors) -> str:
+    """The log-log slope of ``values`` against n, over all n and between neighbours, with standard errors.
+
+    Weighted least squares on log(value) with sigma = error / value; with ``errors`` None, unweighted
+    and without errors. Zero values (no flip seen) are left out of the fit.
+    """
+    ns = np.asarray(ns, dtype=float)
+    v = np.asarray(values, dtype=float)
+    sig = None if errors is None else np.asarray(errors, dtype=float) / np.where(v > 0, v, 1.0)
+    keep = v > 0
+    x, y = np.log(ns[keep]), np.log(v[keep])
+    w = np.ones(keep.sum()) if sig is None else 1.0 / sig[keep] ** 2
+
+    def fit(x, y, w):
+        a = np.column_stack([np.ones_like(x), x])
+        cov = np.linalg.inv(a.T @ (w[:, None] * a))
+        beta = cov @ a.T @ (w * y)
+        chi2 = float(w @ (y - a @ beta) ** 2)
+        return beta[1], math.sqrt(cov[1, 1]), chi2
+
+    if len(x) < 2:
+        return f"{what}: too few nonzero points for a slope"
+    b, e, chi2 = fit(x, y, w)
+    overall = (f"{what}: slope {b:+.2f}" if sig is None else
+               f"{what}: slope {b:+.2f} ± {e:.2f} (chi2 {chi2:.1f} on {len(x) - 2} dof)")
+    local = []
+    for i in range(len(x) - 1):
+        bi, ei, _ = fit(x[i:i + 2], y[i:i + 2], w[i:i + 2])
+        local.append(f"{int(ns[keep][i])}-{int(ns[keep][i + 1])}: {bi:+.2f}" + ("" if sig is None else f" ± {ei:.2f}"))
+    return overall + "; between neighbours " + ", ".join(local)
 
 
 if __name__ == "__main__":

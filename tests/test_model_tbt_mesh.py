@@ -5,6 +5,7 @@ errors; geometric ones state their bound.
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -232,6 +233,66 @@ def test_square_lies_between_the_inscribed_and_circumscribed_rounds():
     assert (s_out < s_sq - 1e-3).any() and (s_sq < s_in - 1e-3).any()
 
 
+def _ring_phase(pair, n, r, end):
+    """The polar angle of a vertex of the n-gon end ring (z = end) of a rod along z (all n are checked)."""
+    v = pair.engine.tree.tris.reshape(-1, 3)
+    ring = v[(np.abs(v[:, 2] - end) < 1e-9) & (np.abs(np.hypot(v[:, 0], v[:, 1]) - r) < 1e-6 * r)]
+    turn = 2 * math.pi / n
+    phases = np.mod(np.arctan2(ring[:, 1], ring[:, 0]) - np.arctan2(ring[0, 1], ring[0, 0]) + 0.5 * turn, turn)
+    assert len(ring) >= n and np.ptp(phases) < 1e-6  # a regular n-gon
+    return float(np.arctan2(ring[0, 1], ring[0, 0]))
+
+
+def _crossed_rod_deficit(n, psi1, psi2, d=0.1, gap=1.0):
+    """First contact on meshes of n sides minus on capsules of two crossed rods, at the middle of both.
+
+    Rod 1 lies along z; rod 2, across it along e_z x e, starts at ``gap`` along e = (cos psi1, sin psi1, 0)
+    and is thrown along -e. ``psi2`` is the polar angle, in rod 2's body frame, of the direction of its
+    section that faces rod 1.
+    """
+    from meshstaple._kernels import capsules as kc
+    from meshstaple.model.tbt import capsule_pair
+
+    rod = backbone(nodes=[[0, 0, -1], [0, 0, 1]], edges=[[0, 1]], nets=[], diameter=d)
+    e = np.array([math.cos(psi1), math.sin(psi1), 0.0])
+    axis = np.cross([0.0, 0.0, 1.0], e)
+    f = np.array([math.cos(psi2), math.sin(psi2), 0.0])
+    g = np.cross([0.0, 0.0, 1.0], f)
+    rot = np.column_stack([-e, [0.0, 0.0, 1.0], axis]) @ np.stack([f, g, [0.0, 0.0, 1.0]])  # f -> -e, z -> axis
+    args = (rot[None], gap * e[None], -e[None])
+    s_mesh = _first_contacts(mesh_pair(rod, segments=n), km.mesh_contact_frame, km.mesh_contact, *args)[0][0]
+    s_cap = _first_contacts(capsule_pair(rod), kc.capsule_contact_frame, kc.capsule_contact, *args)[0][0]
+    assert s_cap == pytest.approx(gap - d, abs=1e-12)
+    return s_mesh - s_cap, mesh_pair(rod, segments=n)
+
+
+def test_first_contact_deficit_of_inscribed_polygons_falls_as_one_over_n_squared():
+    """Crossed rods meet where their sections' supports along the throw meet: the deficit is exact.
+
+    A regular n-gon inscribed in the circle of radius r reaches r cos(phi) along a direction phi from its
+    nearest vertex, so two crossed prisms meet (r - r cos phi1) + (r - r cos phi2) later than the
+    cylinders: 0 vertex to vertex, 2 r (1 - cos(pi/n)) face to face. Between n = 8 and 16 the face-to-face
+    ratio is (1 - cos(pi/8)) / (1 - cos(pi/16)) = 4 cos^2(pi/32) = 3.9616, inside [4 cos^2(pi/4n), 4]. The
+    mesh vertices lie on the exact surface to manifold3d's ~1e-8 of the size: the bound is 1e-7 here.
+    """
+    r = 0.05
+    face = {}
+    for n in (8, 16):
+        _, pair = _crossed_rod_deficit(n, 0.0, 0.0)
+        phase = _ring_phase(pair, n, r, 1.0)
+        vertex, _ = _crossed_rod_deficit(n, phase, phase)
+        face[n], _ = _crossed_rod_deficit(n, phase + math.pi / n, phase + math.pi / n)
+        assert abs(vertex) < 1e-7
+        assert face[n] == pytest.approx(2 * r * (1 - math.cos(math.pi / n)), abs=1e-7)
+        # and between: a quarter-face turn of rod 1, rod 2 face to face
+        mixed, _ = _crossed_rod_deficit(n, phase + 0.5 * math.pi / n, phase + math.pi / n)
+        assert mixed == pytest.approx(r * (1 - math.cos(0.5 * math.pi / n)) + r * (1 - math.cos(math.pi / n)),
+                                      abs=1e-7)
+    ratio = face[8] / face[16]
+    assert ratio == pytest.approx(4 * math.cos(math.pi / 32) ** 2, abs=1e-4)
+    assert 4 * math.cos(math.pi / 32) ** 2 - 1e-4 <= ratio <= 4
+
+
 @pytest.mark.parametrize("section", ["round", "square"])
 def test_exported_design_reloaded_as_a_surface_gives_the_same_answers(section, tmp_path):
     """examples/stl_roundtrip.py at a small budget: every estimate within 3 standard errors."""
@@ -262,3 +323,59 @@ def test_bad_nets_of_a_surface_exit_2_naming_the_net(tmp_path):
     with pytest.warns(UserWarning, match=r"particle\.nets\[0\] pass"):
         surface = load_mesh_particle(path, nets=nets)
     assert len(surface.nets) == 1
+
+
+# -- progress of the mesh pair's build ------------------------------------------------------
+
+
+def _build_output(monkeypatch, seconds_per_report):
+    """What the CLI's progress bar prints while a mesh pair is built, on a clock that advances per report."""
+    import io
+
+    import tqdm.std
+
+    from meshstaple.cli.common import progress_bar
+
+    clock = [0.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: clock[0])
+    out = io.StringIO()
+    bar = progress_bar("design", file=out, disable=False)  # the default delay (2 s), on a stream
+    seen = []
+
+    def report(done, total):
+        clock[0] += seconds_per_report
+        seen.append((done, total))
+        bar("mesh pair", done, math.nan, total)
+
+    pair = mesh_pair(staple(angle=60, diameter=0.1), segments=8, progress=report)  # a new particle: not cached
+    bar.close()
+    return out.getvalue(), seen, pair
+
+
+def test_a_long_mesh_pair_build_shows_progress_with_an_eta(monkeypatch):
+    text, seen, pair = _build_output(monkeypatch, 0.5)
+    total = len(pair.engine.tree.tris) + len(pair.engine.net_tree.tris)
+    assert seen[-1] == (total, total) and len(seen) > 20
+    done = [d for d, t in seen if t == total]
+    assert done == sorted(done)
+    assert "design mesh pair" in text and "triangles" in text
+    assert re.search(r"\d\d:\d\d<\d\d:\d\d", text)  # elapsed < remaining: the ETA
+
+
+def test_a_short_mesh_pair_build_prints_nothing(monkeypatch):
+    text, seen, _ = _build_output(monkeypatch, 1e-3)
+    assert len(seen) > 20 and text == ""
+
+
+def test_the_pipeline_reports_the_mesh_pair_build_before_the_tbt_stage():
+    from meshstaple.config import Config, ModelSpec, SamplingSpec
+    from meshstaple.model.pipeline import run_particle
+
+    calls = []
+    cfg = Config(model=ModelSpec(outputs=("p_v",)), sampling=SamplingSpec(samples=1024, seed=1, segments=8))
+    run_particle(staple(angle=60, diameter=0.1, section="square"), cfg,
+                 progress=lambda stage, *a: calls.append((stage, a)))
+    stages = [s for s, _ in calls]
+    assert "mesh pair" in stages and stages.index("mesh pair") < stages.index("tbt")
+    last = [a for s, a in calls if s == "mesh pair"][-1]
+    assert last[0] == last[2] > 0  # (done, rse, total): every triangle placed

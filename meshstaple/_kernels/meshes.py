@@ -155,11 +155,13 @@ def subdivide(tris: np.ndarray, longest: float, segment: np.ndarray | None = Non
     return np.ascontiguousarray(np.concatenate(done_t)), np.concatenate(done_s)
 
 
-def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, leaf: int = LEAF) -> Tree:
+def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, leaf: int = LEAF, progress=None) -> Tree:
     """The bounding-volume forest of triangles (f, 3, 3): one tree per ``segment`` value (all in one without).
 
     Each tree splits its triangles at the median of their centroids along
-    the longest axis, down to leaves of at most ``leaf``.
+    the longest axis, down to leaves of at most ``leaf``. ``progress``, if
+    given, is called as ``progress(done, f)`` with the triangles placed in
+    leaves so far, every 1/100 of them and at the end.
     """
     tris = np.ascontiguousarray(tris, dtype=np.float64).reshape(-1, 3, 3)
     segment = np.full(len(tris), -1, dtype=np.int64) if segment is None else np.asarray(segment, dtype=np.int64)
@@ -167,7 +169,8 @@ def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, leaf: int = 
     pieces = np.unique(segment) if len(tris) else np.array([-1], dtype=np.int64)
     order = np.concatenate([np.flatnonzero(segment == q) for q in pieces]) if len(tris) else np.zeros(0, np.int64)
     nodes, kids, span, roots = [], [], [], []
-    at = 0
+    at = placed = told = 0
+    step = max(len(tris) // 100, 1)
     for q in pieces:
         count = int((segment == q).sum())
         todo = [(at, at + count, -1, 0)]
@@ -190,6 +193,13 @@ def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, leaf: int = 
                 order[a:b] = idx[np.argpartition(cent[idx, axis], mid)]
                 todo.append((a + mid, b, me, 1))
                 todo.append((a, a + mid, me, 0))
+            elif progress is not None:
+                placed += b - a
+                if placed - told >= step:
+                    progress(placed, len(tris))
+                    told = placed
+    if progress is not None and told < len(tris):
+        progress(len(tris), len(tris))
     return Tree(np.ascontiguousarray(tris[order]), np.ascontiguousarray(np.array(nodes).reshape(-1, 7)),
                 np.ascontiguousarray(np.array(kids, dtype=np.int64).reshape(-1, 2)),
                 np.ascontiguousarray(np.array(span, dtype=np.int64).reshape(-1, 2)), order,

@@ -24,16 +24,30 @@ def output_folder(path, flag: str = "-o") -> None:
         raise InputError(flag, f"{path} is a file; {flag} names the folder the files are written to")
 
 
-def progress_bar(description: str):
-    """A tqdm-backed progress callback (silent when stderr is not a terminal)."""
+# Stages shorter than this many seconds print no progress line.
+PROGRESS_DELAY = 2.0
+# The unit of each stage's count (the sampling stages count samples).
+STAGE_UNITS = {"mesh pair": " triangles"}
+
+
+def progress_bar(description: str, delay: float = PROGRESS_DELAY, file=None, disable: bool | None = None):
+    """A tqdm-backed progress callback, ``update(stage, done, rse, total=None)``, one bar per stage.
+
+    A stage's bar appears once it has run ``delay`` seconds (a short stage
+    prints nothing) and shows an ETA when the stage gives its ``total``.
+    ``disable`` None: silent when ``file`` (stderr) is not a terminal.
+    """
     from tqdm import tqdm
 
     bars = {}
 
-    def update(stage: str, samples: int, rse: float):
+    def update(stage: str, samples: int, rse: float, total: int | None = None):
         bar = bars.get(stage)
         if bar is None:
-            bar = bars[stage] = tqdm(desc=f"{description} {stage}", unit=" samples", disable=None, leave=False)
+            bar = bars[stage] = tqdm(desc=f"{description} {stage}", unit=STAGE_UNITS.get(stage, " samples"),
+                                     total=total, delay=delay, file=file, disable=disable, leave=False)
+        if total is not None and total != bar.total:
+            bar.total = total
         bar.update(samples - bar.n)
         if math.isfinite(rse):
             bar.set_postfix(rse=f"{rse:.2e}")

@@ -123,7 +123,11 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     config : Config
         Model and sampling settings (the particle section is not read).
     progress : callable, optional
-        progress(stage, samples, rse) after each chunk.
+        ``progress(stage, samples, rse)`` after each chunk of the stages
+        ``v_ex`` and ``tbt``, and ``progress("mesh pair", done, nan, total)``
+        in triangles while the TBT stage's mesh pair is built
+        (:func:`meshstaple.model.tbt.mesh_pair`; nothing on capsules or for
+        a pair already built).
 
     Returns
     -------
@@ -169,6 +173,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
 
         tbt = ThrowBounceTangle.from_spec(model, sampling)
         tbt_progress = (lambda n, r: progress("tbt", n, r)) if progress else None
+        build_progress = (lambda done, total: progress("mesh pair", done, math.nan, total)) if progress else None
         remaining = None if sampling.time_budget is None else max(sampling.time_budget - vex.stats.wall_s, 0.0)
         target = sampling.target_rse
         if target is not None and "phi_t" in outputs:
@@ -181,6 +186,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
             budget=Budget(sampling.samples, target, remaining, sampling.tbt_chunk),
             outputs=outputs,
             progress=tbt_progress,
+            build_progress=build_progress,
         )
         values.update(res.probabilities)
         if "phi_t" in outputs:

@@ -243,7 +243,7 @@ def solid_branches(particle: Particle, crossing: str) -> bool:
     return named_rule(CROSSINGS, crossing).name == "surface" or len(particle.edges) == 0
 
 
-def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 32) -> kt.Pair:
+def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 32, progress=None) -> kt.Pair:
     """The kernel arrays of a pair of copies of any particle on the mesh engine (:mod:`meshstaple._kernels.meshes`).
 
     The mesh is :func:`meshstaple.mesh.build.build_mesh` at ``segments``
@@ -251,13 +251,22 @@ def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 
     centrelines for ``crossing: centreline`` on a design with a backbone and
     the solid otherwise (:func:`solid_branches`). Cached per particle,
     crossing and segments.
+
+    ``progress``, if given, is called as ``progress(done, total)`` in
+    triangles while the pair is built: (0, the mesh's triangle estimate)
+    before the mesh, then the mesh's and nets' triangles placed in their
+    trees (:func:`~meshstaple._kernels.meshes.build_tree`) out of their
+    number after subdivision. A cached pair reports nothing.
     """
     key = (named_rule(CROSSINGS, crossing).name, int(segments))
     cached = _MESH_PAIRS.setdefault(particle, {})
     if key in cached:
         return cached[key]
     from meshstaple.engine.fcl import MeshBackend, outer_assignment
+    from meshstaple.mesh.build import triangle_estimate
 
+    tell = progress if progress is not None else (lambda done, total: None)
+    tell(0, triangle_estimate(particle, segments))
     model = MeshBackend(segments=segments).prepare(particle)
     tris = np.ascontiguousarray(model.triangles)
     body = _body(particle)
@@ -280,10 +289,13 @@ def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 
     # pieces no longer than the section (or 1/16 of a surface's size) keep the tree local
     tris, segment = km.subdivide(tris, 2.0 * r_out if r_out > 0 else bounding / 8.0, segment)
     segment = segment if r_out > 0 else None
-    tree = km.build_tree(tris, segment)
+    total = len(tris) + len(body.tris)
+    tell(0, total)
+    tree = km.build_tree(tris, segment, progress=lambda done, _: tell(done, total))
     tri_segment = (np.ascontiguousarray(segment[tree.order]) if segment is not None
                    else np.full(len(tree.tris), -1, dtype=np.int64))
-    engine = km.Meshes(tree, tri_segment, km.build_tree(body.tris), solid, r_in, r_out,
+    net_tree = km.build_tree(body.tris, progress=lambda done, _: tell(len(tris) + done, total))
+    engine = km.Meshes(tree, tri_segment, net_tree, solid, r_in, r_out,
                        pair_thresholds(segs, segs, 2.0 * r_in), pair_thresholds(segs, segs, 2.0 * r_out),
                        km.GROW * bounding)
     rho = 2.0 * body.radius
@@ -304,11 +316,15 @@ def engine_name(particle: Particle, backend: str) -> str:
     return backend
 
 
-def tbt_pair(particle: Particle, crossing: str = "centreline", backend: str = "auto", segments: int = 32) -> kt.Pair:
-    """The kernel arrays of the pair on the engine ``backend`` picks (:func:`capsule_pair` or :func:`mesh_pair`)."""
+def tbt_pair(particle: Particle, crossing: str = "centreline", backend: str = "auto", segments: int = 32,
+             progress=None) -> kt.Pair:
+    """The kernel arrays of the pair on the engine ``backend`` picks (:func:`capsule_pair` or :func:`mesh_pair`).
+
+    ``progress(done, total)``: the mesh pair's build (:func:`mesh_pair`); capsule pairs report nothing.
+    """
     if engine_name(particle, backend) == "capsule":
         return capsule_pair(particle, crossing)
-    return mesh_pair(particle, crossing, segments)
+    return mesh_pair(particle, crossing, segments, progress)
 
 
 def _pose(rotation, position):
@@ -549,18 +565,20 @@ class ThrowBounceTangle:
                              "backbone): use trap 'blocked'")
         return engine
 
-    def pair(self, particle: Particle) -> kt.Pair:
-        """The kernel arrays of the pair on this model's engine (:meth:`check` first)."""
+    def pair(self, particle: Particle, progress=None) -> kt.Pair:
+        """The kernel arrays of the pair on this model's engine (:meth:`check` first; ``progress``: :func:`tbt_pair`)."""
         self.check(particle)
-        return tbt_pair(particle, self.crossing, self.backend, self.segments)
+        return tbt_pair(particle, self.crossing, self.backend, self.segments, progress)
 
-    def kernel_arguments(self, particle: Particle, r_ex: float, outputs=("p_v", "p_e", "p_et", "p_t")):
+    def kernel_arguments(self, particle: Particle, r_ex: float, outputs=("p_v", "p_e", "p_et", "p_t"),
+                         build_progress=None):
         """The kernel arguments (pair, sampling, director, bounce rule, trap rule) of a run.
 
         What :func:`meshstaple._kernels.tbt.tbt_samples` takes before the
-        chunk key and size; ``outputs`` decides which stages run.
+        chunk key and size; ``outputs`` decides which stages run;
+        ``build_progress(done, total)`` follows the pair's build (:meth:`pair`).
         """
-        pair = self.pair(particle)
+        pair = self.pair(particle, build_progress)
         stages = needed_stages([o for o in outputs if o in REGISTRY])
         mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
         bounce_rule, bounce_params = self._bounce_rule()
@@ -580,6 +598,7 @@ class ThrowBounceTangle:
         budget: Budget = Budget(samples=100000, chunk=4096),
         outputs: tuple[str, ...] = ("p_v", "p_e", "p_et", "p_t"),
         progress=None,
+        build_progress=None,
     ) -> TBTResult:
         """Estimate the requested probabilities of Eqs. 5-8.
 
@@ -599,8 +618,13 @@ class ThrowBounceTangle:
         outputs : tuple of str
             Which of p_v, p_e, p_et, p_t (phi_t needs p_t) to estimate; the
             engagement and bounce stages run only when needed.
+        progress : callable, optional
+            ``progress(placements, rse)`` after each chunk.
+        build_progress : callable, optional
+            ``build_progress(done, total)`` in triangles while a mesh pair is
+            built (:func:`mesh_pair`), before the first chunk.
         """
-        args = self.kernel_arguments(particle, r_ex, outputs)
+        args = self.kernel_arguments(particle, r_ex, outputs, build_progress)
         wanted = [o for o in TBT_OUTPUTS if o in outputs or (o == "p_t" and "phi_t" in outputs)]
         wanted = [o for o in wanted if REGISTRY[o].ratios]
 
