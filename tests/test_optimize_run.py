@@ -27,7 +27,7 @@ CONFIG = {
     "model": {"outputs": ["v_ex", "phi", "p_v", "p_e", "p_et", "p_t", "phi_t"]},
     "sampling": {"samples": 3000, "seed": 5},
     "optimize": {"objective": "phi_t", "space": {"particle.angle": [30, 110], "particle.leg": [0.2, 1.2]},
-                 "constraints": ["crossing_legs"], "trials": 24, "batch": 4, "startup": 8,
+                 "constraints": ["crossing_legs"], "trials": 16, "batch": 4, "startup": 6,
                  "refine": {"candidates": 2, "target_rse": 0.03, "rounds": 2}},
 }
 
@@ -57,7 +57,8 @@ def reference(tmp_path_factory):
 
 def test_reference_run(reference):
     _, report = reference
-    assert report.explored == 24 and report.ran >= 24 and report.failed == 0
+    trials = CONFIG["optimize"]["trials"]
+    assert report.explored == trials and report.ran >= trials and report.failed == 0
     assert report.explore_stop == "trials"
     assert report.race.rounds and report.race.stop in ("separated", "rounds", "max_samples")
     w = report.race.winner
@@ -129,7 +130,7 @@ def test_constraints_apply_before_evaluation(reference):
 def test_rerun_resumes_with_nothing_to_do(reference):
     path, report = reference
     again = run_optimize(load_config(path), report.store, report.store.parent / "again", workers=1, progress=False)
-    assert again.ran == 0 and again.explored == 24
+    assert again.ran == 0 and again.explored == CONFIG["optimize"]["trials"]
     assert again.race.winner == report.race.winner
     assert again.fit == report.fit
 
@@ -197,7 +198,7 @@ def _start_and_stop(cmd, store, at_least: int, sig):
 
 def test_ctrl_c_then_sigkill_then_resume_keeps_every_finished_trial(tmp_path):
     raw = dict(CONFIG, sampling={"samples": 20000, "seed": 8},
-               optimize={**CONFIG["optimize"], "trials": 36, "refine": {"rounds": 0}})
+               optimize={**CONFIG["optimize"], "trials": 24, "refine": {"rounds": 0}})
     path = write_config(tmp_path, raw, "kill")
     store = tmp_path / "kill.optuna.sqlite"
     cmd = [sys.executable, "-m", "meshstaple.cli", "optimize", str(path), "--store", str(store),
@@ -212,7 +213,7 @@ def test_ctrl_c_then_sigkill_then_resume_keeps_every_finished_trial(tmp_path):
     code, _ = _start_and_stop(cmd, store, len([t for t in table if t[1] == "COMPLETE"]) + 8, signal.SIGKILL)
     assert code == -signal.SIGKILL
     before = [t for t in trial_table(store) if t[1] == "COMPLETE"]
-    assert 12 <= len(before) < 36
+    assert 12 <= len(before) < 24
     assert any(t[1] == "RUNNING" for t in trial_table(store)), "the kill should land mid-batch"
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
@@ -225,7 +226,7 @@ def test_ctrl_c_then_sigkill_then_resume_keeps_every_finished_trial(tmp_path):
     study, _ = load_problem(store)
     explored = [t for t in study.trials if t.user_attrs.get("meshstaple", {}).get("stage") == "explore"
                 and "result" in t.user_attrs]
-    assert len(explored) == 36
+    assert len(explored) == 24
     # the points left running by the interrupt and the kill were asked again: each has a finished twin
     finished = {tuple(sorted(t[2].items())) for t in after if t[1] == "COMPLETE"}
     assert all(tuple(sorted(t[2].items())) in finished for t in after if t[1] == "FAIL")

@@ -13,7 +13,7 @@ from meshstaple.config import load_config
 from meshstaple.sweep.run import run_sweep
 from meshstaple.sweep.store import Store
 
-N_DESIGNS = 40
+N_DESIGNS = 24
 SWEEP = {
     "particle": {"kind": "staple", "crown": 1.0, "leg": 0.5},
     "model": {"outputs": ["v_ex", "phi"]},

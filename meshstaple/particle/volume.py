@@ -24,6 +24,8 @@ refined until two successive Richardson estimates agree to ``rtol``.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from meshstaple._kernels.volume import union_volume_quadrature
@@ -281,7 +283,14 @@ def quadrature_volume(segments: np.ndarray, r: float, rtol: float = 1e-6, max_n:
         between the last two Richardson estimates and the last Richardson
         correction.
     """
-    segments = np.asarray(segments, dtype=np.float64).reshape(-1, 2, 3)
+    segments = np.ascontiguousarray(segments, dtype=np.float64).reshape(-1, 2, 3)
+    return _quadrature_volume(segments.tobytes(), float(r), float(rtol), int(max_n))
+
+
+@lru_cache(maxsize=64)
+def _quadrature_volume(packed: bytes, r: float, rtol: float, max_n: int) -> tuple[float, float]:
+    """:func:`quadrature_volume` of the segments packed as float64 bytes (kept: the refinement costs seconds)."""
+    segments = np.frombuffer(packed, dtype=np.float64).reshape(-1, 2, 3)
     scale = max(float(np.abs(segments).max()), r)
     tol = 1e-12 * scale
     segs = np.ascontiguousarray(_merge_collinear(segments, tol))
