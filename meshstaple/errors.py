@@ -23,10 +23,19 @@ _REPR.maxstring = _REPR.maxother = SHOWN_CHARS
 _REPR.maxlong = SHOWN_CHARS
 
 
-def one_line(text: str, limit: int) -> str:
-    """``text`` on one line (whitespace runs made one space), cut to ``limit`` characters."""
+def one_line(text: str, limit: int, middle: bool = False) -> str:
+    """``text`` on one line (whitespace runs made one space), cut to ``limit`` characters.
+
+    The cut drops the end, or with ``middle`` the middle, so that both ends
+    stay (a long file path keeps its file name).
+    """
     text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    if len(text) <= limit:
+        return text
+    if not middle:
+        return text[: limit - 3] + "..."
+    tail = (limit - 3) // 2
+    return text[: limit - 3 - tail] + "..." + text[-tail:]
 
 
 def shown(value: object, limit: int = SHOWN_CHARS) -> str:
@@ -45,13 +54,14 @@ class InputError(ValueError):
     ----------
     key : str
         Dotted config key (``particle.angle``), command-line flag or the
-        file that is wrong; cut to 80 characters.
+        file that is wrong; cut to 80 characters in the middle, so that
+        both its start and its end (a file's name) are shown.
     message : str
         The value and the rule it breaks; made one line and cut to 400
         characters (values inside it should already be :func:`shown`).
     """
 
     def __init__(self, key: str, message: str):
-        self.key = one_line(str(key), _KEY_CHARS)
+        self.key = one_line(str(key), _KEY_CHARS, middle=True)
         self.message = one_line(str(message), _MESSAGE_CHARS)
         super().__init__(f"{self.key}: {self.message}")

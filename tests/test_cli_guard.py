@@ -59,6 +59,18 @@ def test_a_file_system_error_names_the_file(broken_run, capsys):
     assert one_line(capsys) == "meshstaple: error: out/: Is a directory"
 
 
+def test_a_long_file_path_keeps_its_start_and_its_file_name(tmp_path, capsys):
+    deep = tmp_path.joinpath(*["a_rather_long_folder_name"] * 6)
+    deep.mkdir(parents=True)
+    path = deep / "my_config.yaml"
+    path.write_text("")
+    assert main(["run", str(path)]) == 2
+    line = one_line(capsys)
+    key = line[len("meshstaple: error: "):].split(": ")[0]
+    assert len(key) < len(str(path)) and key.startswith(str(tmp_path)[:20]) and key.endswith("my_config.yaml")
+    assert line.endswith("the config file is empty")
+
+
 @pytest.mark.parametrize("argv,rule", [
     ([], "the following arguments are required: COMMAND; see 'meshstaple --help'"),
     (["bogus"], "invalid choice: 'bogus'"),

@@ -170,4 +170,6 @@ def test_a_broken_optuna_store_is_one_line_naming_it(tmp_path, capsys):
     db.commit()
     db.close()
     assert main(["plot", str(path), "-o", str(tmp_path / "figs")]) == 2
-    assert f"{path}: not a meshstaple Optuna store, or a corrupt one: no such column" in one_error_line(capsys)
+    line = one_error_line(capsys)
+    assert line.removeprefix("meshstaple: error: ").split(": ")[0].endswith(path.name)  # cut in its middle
+    assert ": not a meshstaple Optuna store, or a corrupt one: no such column" in line
