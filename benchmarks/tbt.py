@@ -346,6 +346,9 @@ def convergence(placements=None, deficit_only=None, batches: int = CONVERGENCE_B
     for n, (mean, se, k, cap) in diffs.items():
         cells = [f"{m:+.2e} ({m / s:+.1f})" if s > 0 else f"{m:+.2e} (all batches equal)" for m, s in zip(mean, se)]
         print(f"| {n} | {k} | " + " | ".join(cells) + " | " + ", ".join(f"{c:.4f}" for c in cap) + " |")
+    ns = list(diffs)
+    for i, o in enumerate(names):
+        print(slope_line(f"|Δ{o}|", ns, [abs(diffs[n][0][i]) for n in ns], [diffs[n][1][i] for n in ns]))
     print("\nwall:")
     for n, (count, build, wall, ratio) in walls.items():
         print(f"  n = {n}: pair built in {build:.1f} s, {count} placements in {wall:.0f} s "
