@@ -155,11 +155,11 @@ def subdivide(tris: np.ndarray, longest: float, segment: np.ndarray | None = Non
     return np.ascontiguousarray(np.concatenate(done_t)), np.concatenate(done_s)
 
 
-def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, leaf: int = LEAF, progress=None) -> Tree:
+def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, progress=None) -> Tree:
     """The bounding-volume forest of triangles (f, 3, 3): one tree per ``segment`` value (all in one without).
 
     Each tree splits its triangles at the median of their centroids along
-    the longest axis, down to leaves of at most ``leaf``. ``progress``, if
+    the longest axis, down to leaves of at most :data:`LEAF`. ``progress``, if
     given, is called as ``progress(done, f)`` with the triangles placed in
     leaves so far, every 1/100 of them and at the end.
     """
@@ -187,7 +187,7 @@ def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, leaf: int = 
             span.append([a, b - a])
             if parent >= 0:
                 kids[parent][side] = me
-            if b - a > leaf:
+            if b - a > LEAF:
                 axis = int(np.argmax(np.ptp(cent[idx], axis=0)))
                 mid = (b - a) // 2
                 order[a:b] = idx[np.argpartition(cent[idx, axis], mid)]
@@ -404,13 +404,45 @@ def _push_pair(stack_i, stack_j, stack_s, n, i0, j0, s0, ok0, i1, j1, s1, ok1):
     return n
 
 
+@nb.njit(inline="always")
+def _leaf_scratch():
+    """Rows for the triangle pairs of two leaves: (LEAF^2, 3) int (f1, f2, piece), (LEAF^2, 2) float (lo, hi)."""
+    return np.empty((LEAF * LEAF, 3), dtype=np.int64), np.empty((LEAF * LEAF, 2))
+
+
+@nb.njit(inline="always")
+def _leaf_intervals(tree1, i, tree2, j, r, tx, ty, tz, ux, uy, uz, basis, grow, ids, ends):
+    """The triangle pairs of leaf i of soup 1 and leaf j of posed soup 2 whose shadows on the plane normal to u
+    meet (``basis``: that plane's, :func:`~meshstaple._kernels.geometry.orthonormal_pair`), with their
+    intervals along u (:func:`triangle_pair_interval`), in the rows of ``ids`` and ``ends``; their number."""
+    px, py, pz, qx, qy, qz = basis
+    a0, ac = tree1.span[i, 0], tree1.span[i, 1]
+    b0, bc = tree2.span[j, 0], tree2.span[j, 1]
+    k = 0
+    for g in range(b0, b0 + bc):
+        tb = _posed_triangle(tree2.tris, g, r, tx, ty, tz)
+        sb = _project(tb, px, py, pz, qx, qy, qz)
+        for f in range(a0, a0 + ac):
+            ta = _triangle(tree1.tris, f)
+            if not shadows_meet(_project(ta, px, py, pz, qx, qy, qz), sb, grow):
+                continue
+            ends[k, 0], ends[k, 1], ids[k, 2] = triangle_pair_interval(ta, tb, ux, uy, uz, grow)
+            ids[k, 0] = f
+            ids[k, 1] = g
+            k += 1
+    return k
+
+
 @nb.njit(cache=True)
-def _meeting_from(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, floor, lower, best, grow, found):
-    """:func:`first_meeting` below one pair of roots; ``found`` (f1, piece, f2) is updated with a nearer meeting."""
+def _meeting_from(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, floor, lower, best, grow, found, ids, ends):
+    """:func:`first_meeting` below one pair of roots; ``found`` (f1, piece, f2) is updated with a nearer meeting.
+
+    ``ids``, ``ends``: scratch rows of :func:`_leaf_scratch`.
+    """
     stack_i = np.empty(STACK, dtype=np.int64)
     stack_j = np.empty(STACK, dtype=np.int64)
     stack_s = np.empty(STACK)
-    px, py, pz, qx, qy, qz = orthonormal_pair(ux, uy, uz)
+    basis = orthonormal_pair(ux, uy, uz)
     lo, hi = _node_line(tree1.nodes, root1, tree2.nodes, root2, r, tx, ty, tz, ux, uy, uz)
     if lo > hi or hi < lower or hi <= floor or max(lo, 0.0) >= best:
         return best
@@ -425,24 +457,16 @@ def _meeting_from(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, floor, 
         if stack_s[n] >= best:
             continue
         if tree1.kids[i, 0] < 0 and tree2.kids[j, 0] < 0:
-            a0, ac = tree1.span[i, 0], tree1.span[i, 1]
-            b0, bc = tree2.span[j, 0], tree2.span[j, 1]
-            for g in range(b0, b0 + bc):
-                tb = _posed_triangle(tree2.tris, g, r, tx, ty, tz)
-                sb = _project(tb, px, py, pz, qx, qy, qz)
-                for f in range(a0, a0 + ac):
-                    ta = _triangle(tree1.tris, f)
-                    if not shadows_meet(_project(ta, px, py, pz, qx, qy, qz), sb, grow):
-                        continue
-                    l, h, piece = triangle_pair_interval(ta, tb, ux, uy, uz, grow)
-                    if l > h or h < 0.0 or h <= floor:
-                        continue
-                    s = max(l, 0.0)
-                    if s < best:
-                        best = s
-                        found[0] = f
-                        found[1] = piece
-                        found[2] = g
+            for k in range(_leaf_intervals(tree1, i, tree2, j, r, tx, ty, tz, ux, uy, uz, basis, grow, ids, ends)):
+                l, h = ends[k, 0], ends[k, 1]
+                if l > h or h < 0.0 or h <= floor:
+                    continue
+                s = max(l, 0.0)
+                if s < best:
+                    best = s
+                    found[0] = ids[k, 0]
+                    found[1] = ids[k, 2]
+                    found[2] = ids[k, 1]
             continue
         if _split_first(tree1, i, tree2, j):
             i0, j0, i1, j1 = tree1.kids[i, 0], j, tree1.kids[i, 1], j
@@ -493,11 +517,12 @@ def first_meeting(tree1, tree2, r, tx, ty, tz, ux, uy, uz, floor, lower, best, g
             ok = lo <= hi and hi >= lower and hi > floor
             entry[p1 * n2 + p2] = max(lo, 0.0) if ok else np.inf
     found = np.full(3, -1, dtype=np.int64)
+    ids, ends = _leaf_scratch()
     for k in np.argsort(entry):
         if entry[k] >= best:
             break
         best = _meeting_from(tree1, tree1.roots[k // n2], tree2, tree2.roots[k % n2], r, tx, ty, tz, ux, uy, uz,
-                             floor, lower, best, grow, found)
+                             floor, lower, best, grow, found, ids, ends)
     return best, found[0], found[1], found[2]
 
 
@@ -508,18 +533,18 @@ _NO_TAU = np.zeros((0, 0))
 
 
 @nb.njit(cache=True)
-def _walk(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, grow, mode, los, his, start, count):
+def _walk(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, grow, mode, los, his, start, count, ids, ends):
     """Every triangle pair below a pair of roots whose interval along u is admissible, by ``mode``.
 
     ``_CROSS`` and ``_MEET``: stop at the first pair whose interval holds
     s = 0 in its interior, or at all (touching counts); returns (f1, f2, 0),
     (-1, -1, 0) if none. ``_COLLECT``: append every interval that reaches
     s >= 0 to the lists (``start`` marks those that hold s = 0); returns
-    (-1, -1, count).
+    (-1, -1, count). ``ids``, ``ends``: scratch rows of :func:`_leaf_scratch`.
     """
     stack_i = np.empty(STACK, dtype=np.int64)
     stack_j = np.empty(STACK, dtype=np.int64)
-    px, py, pz, qx, qy, qz = orthonormal_pair(ux, uy, uz)
+    basis = orthonormal_pair(ux, uy, uz)
     stack_i[0] = root1
     stack_j[0] = root2
     n = 1
@@ -531,20 +556,12 @@ def _walk(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, grow, mode, los
         if lo > hi or hi < 0.0 or (mode != _COLLECT and lo > 0.0):
             continue
         if tree1.kids[i, 0] < 0 and tree2.kids[j, 0] < 0:
-            a0, ac = tree1.span[i, 0], tree1.span[i, 1]
-            b0, bc = tree2.span[j, 0], tree2.span[j, 1]
-            for g in range(b0, b0 + bc):
-                tb = _posed_triangle(tree2.tris, g, r, tx, ty, tz)
-                sb = _project(tb, px, py, pz, qx, qy, qz)
-                for f in range(a0, a0 + ac):
-                    ta = _triangle(tree1.tris, f)
-                    if not shadows_meet(_project(ta, px, py, pz, qx, qy, qz), sb, grow):
-                        continue
-                    l, h, piece = triangle_pair_interval(ta, tb, ux, uy, uz, grow)
-                    if mode == _CROSS and l < 0.0 < h or mode == _MEET and l <= 0.0 <= h:
-                        return f, g, 0
-                    if mode == _COLLECT and l <= h and h >= 0.0 and count < los.shape[0]:
-                        count = keep_interval(los, his, start, count, l, h, l <= 0.0)
+            for k in range(_leaf_intervals(tree1, i, tree2, j, r, tx, ty, tz, ux, uy, uz, basis, grow, ids, ends)):
+                l, h = ends[k, 0], ends[k, 1]
+                if mode == _CROSS and l < 0.0 < h or mode == _MEET and l <= 0.0 <= h:
+                    return ids[k, 0], ids[k, 1], 0
+                if mode == _COLLECT and l <= h and h >= 0.0 and count < los.shape[0]:
+                    count = keep_interval(los, his, start, count, l, h, l <= 0.0)
             continue
         if _split_first(tree1, i, tree2, j):
             stack_i[n], stack_j[n] = tree1.kids[i, 0], j
@@ -567,13 +584,14 @@ def soups_meet(tree1, tree2, r, tx, ty, tz, grow, strict, segs, r_out, tau_out):
     """
     none = np.empty(0)
     none_b = np.empty(0, dtype=np.bool_)
+    ids, ends = _leaf_scratch()
     for p1 in range(tree1.roots.shape[0]):
         for p2 in range(tree2.roots.shape[0]):
             lo, hi = _piece_line(tree1, p1, tree2, p2, segs, r_out, tau_out, r, tx, ty, tz, 1.0, 0.0, 0.0)
             if not (lo <= 0.0 <= hi):
                 continue
             f, g, _ = _walk(tree1, tree1.roots[p1], tree2, tree2.roots[p2], r, tx, ty, tz, 1.0, 0.0, 0.0, grow,
-                            _CROSS if strict else _MEET, none, none, none_b, 0)
+                            _CROSS if strict else _MEET, none, none, none_b, 0, ids, ends)
             if f >= 0:
                 return f, g
     return -1, -1
@@ -585,10 +603,11 @@ def soup_intervals(tree1, tree2, r, tx, ty, tz, ux, uy, uz, grow, los, his, star
 
     ``start`` marks the intervals that hold s = 0.
     """
+    ids, ends = _leaf_scratch()
     for p1 in range(tree1.roots.shape[0]):
         for p2 in range(tree2.roots.shape[0]):
             count = _walk(tree1, tree1.roots[p1], tree2, tree2.roots[p2], r, tx, ty, tz, ux, uy, uz, grow, _COLLECT,
-                          los, his, start, count)[2]
+                          los, his, start, count, ids, ends)[2]
     return count
 
 
