@@ -168,31 +168,31 @@ def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, progress=Non
     cent = tris.mean(axis=1)
     pieces = np.unique(segment) if len(tris) else np.array([-1], dtype=np.int64)
     order = np.concatenate([np.flatnonzero(segment == q) for q in pieces]) if len(tris) else np.zeros(0, np.int64)
-    nodes, kids, span, roots = [], [], [], []
+    # the splits first (each node holds the triangles order[a:b], and later splits only permute inside
+    # that range), the boxes after them, leaves at once and then each level from the deepest up
+    kids, span, depth, roots = [], [], [], []
     at = placed = told = 0
     step = max(len(tris) // 100, 1)
     for q in pieces:
         count = int((segment == q).sum())
-        todo = [(at, at + count, -1, 0)]
-        roots.append(len(nodes))
+        todo = [(at, at + count, -1, 0, 0)]
+        roots.append(len(span))
         at += count
         while todo:
-            a, b, parent, side = todo.pop()
-            idx = order[a:b]
-            pts = tris[idx].reshape(-1, 3)
-            me = len(nodes)
-            lo, hi = (pts.min(axis=0), pts.max(axis=0)) if len(pts) else (np.zeros(3), np.zeros(3))
-            nodes.append(np.concatenate([lo, hi, [0.5 * float(np.linalg.norm(hi - lo))]]))
+            a, b, parent, side, level = todo.pop()
+            me = len(span)
             kids.append([-1, -1])
             span.append([a, b - a])
+            depth.append(level)
             if parent >= 0:
                 kids[parent][side] = me
             if b - a > LEAF:
+                idx = order[a:b]
                 axis = int(np.argmax(np.ptp(cent[idx], axis=0)))
                 mid = (b - a) // 2
                 order[a:b] = idx[np.argpartition(cent[idx, axis], mid)]
-                todo.append((a + mid, b, me, 1))
-                todo.append((a, a + mid, me, 0))
+                todo.append((a + mid, b, me, 1, level + 1))
+                todo.append((a, a + mid, me, 0, level + 1))
             elif progress is not None:
                 placed += b - a
                 if placed - told >= step:
@@ -200,10 +200,27 @@ def build_tree(tris: np.ndarray, segment: np.ndarray | None = None, progress=Non
                     told = placed
     if progress is not None and told < len(tris):
         progress(len(tris), len(tris))
-    return Tree(np.ascontiguousarray(tris[order]), np.ascontiguousarray(np.array(nodes).reshape(-1, 7)),
-                np.ascontiguousarray(np.array(kids, dtype=np.int64).reshape(-1, 2)),
-                np.ascontiguousarray(np.array(span, dtype=np.int64).reshape(-1, 2)), order,
-                np.array(roots, dtype=np.int64), np.ascontiguousarray(pieces, dtype=np.int64))
+    kids = np.array(kids, dtype=np.int64).reshape(-1, 2)
+    span = np.array(span, dtype=np.int64).reshape(-1, 2)
+    depth = np.array(depth, dtype=np.int64)
+    ordered = tris[order]
+    lo = np.zeros((len(span), 3))
+    hi = np.zeros((len(span), 3))
+    leaf = np.flatnonzero((kids[:, 0] < 0) & (span[:, 1] > 0))
+    if len(leaf):
+        first = np.argsort(span[leaf, 0])
+        leaf = leaf[first]
+        lo[leaf] = np.minimum.reduceat(ordered.min(axis=1), span[leaf, 0])
+        hi[leaf] = np.maximum.reduceat(ordered.max(axis=1), span[leaf, 0])
+    inner = kids[:, 0] >= 0
+    for level in range(int(depth.max(initial=0)), -1, -1):
+        at_level = np.flatnonzero(inner & (depth == level))
+        lo[at_level] = np.minimum(lo[kids[at_level, 0]], lo[kids[at_level, 1]])
+        hi[at_level] = np.maximum(hi[kids[at_level, 0]], hi[kids[at_level, 1]])
+    radius = 0.5 * np.sqrt(((hi - lo) ** 2).sum(axis=1))
+    return Tree(np.ascontiguousarray(ordered), np.ascontiguousarray(np.column_stack([lo, hi, radius])),
+                np.ascontiguousarray(kids), np.ascontiguousarray(span), order, np.array(roots, dtype=np.int64),
+                np.ascontiguousarray(pieces, dtype=np.int64))
 
 
 # -- one triangle pair --------------------------------------------------------------
