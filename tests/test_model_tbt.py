@@ -147,9 +147,25 @@ def test_pipeline_target_holds_for_every_requested_output():
 
     outputs = ("v_ex", "phi", "r_ex", "p_v", "p_e", "p_et", "p_t", "phi_t")
     cfg = Config(model=ModelSpec(outputs=outputs), sampling=SamplingSpec(target_rse=0.03, seed=2, tbt_chunk=2048))
-    res = run_particle(staple(angle=60), cfg)
+    seen = []
+    res = run_particle(staple(angle=60), cfg, progress=lambda *report: seen.append(report))
     assert all(e.rse <= 0.03 for e in res.results.values()), {k: e.rse for k, e in res.results.items()}
     assert res.stages["v_ex"].stop == "target_rse" and res.stages["tbt"].stop == "target_rse"
+    # each chunk's report carries the samples the stage expects to draw (its ETA); met, that is what it drew
+    for stage in ("v_ex", "tbt"):
+        reports = [r for r in seen if r[0] == stage]
+        assert reports and all(total >= n for _, n, _, total in reports)
+        assert reports[-1][3] == reports[-1][1] == res.stages[stage].samples
+
+
+def test_expected_samples_of_a_stage():
+    from meshstaple.model.pipeline import expected_samples
+
+    assert expected_samples(100, 0.1, Budget(samples=1000)) == 1000  # a cap alone
+    assert expected_samples(100, 0.1, Budget(target_rse=0.05)) == 400  # rse falls as 1/sqrt(n)
+    assert expected_samples(100, 0.1, Budget(samples=300, target_rse=0.05)) == 300  # within the cap
+    assert expected_samples(100, 0.01, Budget(target_rse=0.05)) == 100  # met: no more than drawn
+    assert expected_samples(100, math.nan, Budget(target_rse=0.05)) is None  # nothing to say yet
 
 
 @pytest.mark.parametrize("kwargs", [dict(angle=0.5, leg=0.4), dict(angle=179.9), dict(leg=1e-3), dict(leg=3.0, angle=100),

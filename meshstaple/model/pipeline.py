@@ -35,7 +35,7 @@ from meshstaple.particle.particle import Particle
 if TYPE_CHECKING:
     from meshstaple.config import Config
 
-__all__ = ["RunResult", "run_config", "run_particle"]
+__all__ = ["RunResult", "run_config", "run_particle", "expected_samples"]
 
 
 @dataclass(frozen=True)
@@ -108,6 +108,26 @@ def _stop_note(stage: str, stats, sampling) -> list[str]:
             "(raise sampling.samples to go further)"]
 
 
+def expected_samples(samples: int, rse: float, budget: Budget) -> int | None:
+    """The samples a stage is expected to draw, for its ETA: the cap, or fewer where a target will stop it.
+
+    With ``budget.target_rse``, the rse so far falls as 1/sqrt(n), so the
+    target needs about n (rse / target)^2 samples (never fewer than drawn);
+    None when neither a cap nor the rse says (a time budget alone).
+    """
+    total = budget.cap
+    if budget.target_rse is not None and math.isfinite(rse) and rse > 0:
+        total = min(total, max(samples, math.ceil(samples * (rse / budget.target_rse) ** 2)))
+    return None if math.isinf(total) else int(total)
+
+
+def _stage_progress(progress, stage: str, budget: Budget):
+    """The (samples, rse) callback of one sampling stage, as ``progress(stage, samples, rse, total)``."""
+    if progress is None:
+        return None
+    return lambda n, rse: progress(stage, n, rse, expected_samples(n, rse, budget))
+
+
 def run_config(config: Config, progress=None) -> RunResult:
     """Build the config's particle and run :func:`run_particle` on it."""
     particle = build_particle(config.particle, config.base_dir)
@@ -123,8 +143,9 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     config : Config
         Model and sampling settings (the particle section is not read).
     progress : callable, optional
-        ``progress(stage, samples, rse)`` after each chunk of the stages
-        ``v_ex`` and ``tbt``, and ``progress("mesh pair", done, nan, total)``
+        ``progress(stage, samples, rse, total)`` after each chunk of the
+        stages ``v_ex`` and ``tbt`` (``total``: :func:`expected_samples`), and
+        ``progress("mesh pair", done, nan, total)``
         in triangles while the TBT stage's mesh pair is built
         (:func:`meshstaple.model.tbt.mesh_pair`; nothing on capsules or for
         a pair already built).
@@ -157,8 +178,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         scrambles=sampling.scrambles,
         rotation_points=sampling.rotation_points,
     )
-    stage_progress = (lambda n, r: progress("v_ex", n, r)) if progress else None
-    vex = vex_model.run(particle, seed=sampling.seed, budget=budget, progress=stage_progress)
+    vex = vex_model.run(particle, seed=sampling.seed, budget=budget, progress=_stage_progress(progress, "v_ex", budget))
     values: dict[str, Estimate] = {"v_ex": vex.v_ex}
     values["phi"] = packing_density(vex.v_ex, model.packing_constant, particle.reference_length)
     values["pf"] = packing_fraction(vex.v_ex, model.packing_constant, particle.volume) if "pf" in outputs else None
@@ -172,20 +192,20 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         from meshstaple.model.tbt import DIRECTOR_DRAWS, ThrowBounceTangle
 
         tbt = ThrowBounceTangle.from_spec(model, sampling)
-        tbt_progress = (lambda n, r: progress("tbt", n, r)) if progress else None
         build_progress = (lambda done, total: progress("mesh pair", done, math.nan, total)) if progress else None
         remaining = None if sampling.time_budget is None else max(sampling.time_budget - vex.stats.wall_s, 0.0)
         target = sampling.target_rse
         if target is not None and "phi_t" in outputs:
             # phi_t = phi p_t: leave room for phi's own error, so phi_t meets the target too
             target = math.sqrt(max(target**2 - values["phi"].rse ** 2, 0.25 * target**2))
+        tbt_budget = Budget(sampling.samples, target, remaining, sampling.tbt_chunk)
         res = tbt.run(
             particle,
             r_ex=values["r_ex"].value,
             seed=sampling.seed,
-            budget=Budget(sampling.samples, target, remaining, sampling.tbt_chunk),
+            budget=tbt_budget,
             outputs=outputs,
-            progress=tbt_progress,
+            progress=_stage_progress(progress, "tbt", tbt_budget),
             build_progress=build_progress,
         )
         values.update(res.probabilities)
