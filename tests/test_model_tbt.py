@@ -154,7 +154,8 @@ def test_pipeline_target_holds_for_every_requested_output():
     # each chunk's report carries the samples the stage expects to draw (its ETA); met, that is what it drew
     for stage in ("v_ex", "tbt"):
         reports = [r for r in seen if r[0] == stage]
-        assert reports and all(total >= n for _, n, _, total in reports)
+        assert reports[0][1] == 0 and math.isnan(reports[0][2])  # the stage's start
+        assert all(total is None or total >= n for _, n, _, total in reports)
         assert reports[-1][3] == reports[-1][1] == res.stages[stage].samples
 
 

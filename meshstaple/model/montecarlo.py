@@ -128,7 +128,8 @@ def run_chunks(
     stream : int
         Separates the random streams of different stages of one run.
     progress : callable, optional
-        Called after each chunk with (samples done, current rse).
+        Called with (0, nan) before the first chunk (a stage's start) and
+        after each chunk with (samples done, current rse).
     observer : callable, optional
         Called after each chunk with (accumulator, seconds elapsed), to trace
         the estimate against run time.
@@ -139,6 +140,8 @@ def run_chunks(
     """
     acc = Accumulator(width)
     t0 = time.perf_counter()
+    if progress is not None:
+        progress(0, math.nan)
     chunk = 0
     stop = "samples"
     target_met = None
@@ -266,8 +269,8 @@ def run_scrambles(
         Samples behind one value, for the count.
     stream : int
     progress, observer : callable, optional
-        Called after each round with (samples, rse), and with (replicates,
-        seconds elapsed).
+        Called after each round with (samples, rse) (and with (0, nan)
+        before the first), and with (replicates, seconds elapsed).
     """
     columns, shifts = scramble_set(seed, stream, scrambles, dims)
     reps = Replicates(scrambles, samples_per_row)
@@ -283,6 +286,8 @@ def run_scrambles(
 
     cap = int(min(2**sobol.DIGITS, max(budget.cap // (scrambles * samples_per_row), 1)))
     t0 = time.perf_counter()
+    if progress is not None:
+        progress(0, math.nan)
     stop = "samples"
     target_met = None
     per_row = None
