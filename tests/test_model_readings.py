@@ -450,3 +450,27 @@ def test_the_python_api_defaults_to_the_configs_reading():
     for key in ("orientation", "pancake_rule", "bounce", "bounce_cone", "trap", "placement_centre", "weighting",
                 "crossing", "placement", "throw_limit"):
         assert params[key].default == ModelSpec.default(key), key
+
+
+def test_a_leg_split_by_a_node_bounds_its_corner_whole():
+    """A barb's root splits the leg: the corner-following traps must see the same corner as the unsplit staple.
+
+    Structural: the corner's edges are the crown and both pieces of the leg. Monte Carlo (seed 3, 8192
+    placements, same streams): p_et of the split staple and of a barbed staple with a 1e-3 barb within
+    3 standard errors of the plain staple's (the split staple's was 22 % lower before the fix).
+    """
+    from meshstaple.model.tbt import ThrowBounceTangle, net_corners
+    from meshstaple.particle import backbone
+    from meshstaple.particle.factories import barbed_staple
+
+    kw = dict(leg=0.49, angle=45.0, twist=13.0)
+    plain = staple(**kw)
+    ta, a, b, tb = plain.nodes
+    nodes = [x.tolist() for x in (ta, a + 0.85 * (ta - a), a, b, b + 0.85 * (tb - b), tb)]
+    split = backbone(nodes, [[0, 1], [1, 2], [2, 3], [3, 4], [4, 5]], nets=[[0, 2, 3, 5]], diameter=plain.thickness)
+    assert sorted(map(sorted, net_corners(split)[2].tolist())) == [[0, 1, 2], [2, 3, 4]]
+    barbed = barbed_staple(barb_length=1e-3, barb_angle=160.0, barb_position=0.85, **kw)
+    ref = ThrowBounceTangle().run(plain, 0.45, seed=3, budget=budget(8192)).probabilities["p_et"]
+    for p in (split, barbed):
+        e = ThrowBounceTangle().run(p, 0.45, seed=3, budget=budget(8192)).probabilities["p_et"]
+        assert abs(e.value - ref.value) <= Z * math.hypot(e.stderr, ref.stderr), (e, ref)

@@ -136,30 +136,48 @@ def net_corners(particle: Particle) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     A net vertex is an enclosed corner when both polygon edges at it run
     along the backbone (the crown-leg joints of a staple, not its leg tips);
     the segments they run along are the corner's edges (for a staple: the
-    crown and that leg). Nets with no such vertex (imported meshes) use all
-    their vertices as corners, with no edges.
+    crown and that leg). A polygon edge runs along the backbone when
+    collinear segments cover it, so a leg split by a node (a barb's root)
+    bounds its corner whole, as the unsplit leg does. Nets with no such
+    vertex (imported meshes) use all their vertices as corners, with no edges.
 
     Returns
     -------
     corners : (c, 3) float
     net : (c,) int
-    edges : (c, 2) int
-        Indices into ``body_segments``; -1 where a corner has no edge.
+    edges : (c, k) int
+        Indices into ``body_segments`` (k >= 2: the segments of both
+        polygon edges), padded with -1; all -1 where a corner has no edge.
     """
     segs = particle.segments
     scale = max(particle.bounding_radius, 1e-300)
     tol = 1e-9 * scale
 
-    def along_backbone(a, b):
-        """The segment that holds both a and b, or -1."""
-        for s, (p, q) in enumerate(segs):
-            d = q - p
-            dd = d @ d
-            if dd == 0:
+    def along_backbone(a, b) -> list[int]:
+        """The segments that together cover the straight edge from a to b, or []."""
+        d = b - a
+        dd = d @ d
+        spans, members = [], []
+        for k, (p, q) in enumerate(segs):
+            e = q - p
+            ee = e @ e
+            if ee == 0:
                 continue
-            if all(np.linalg.norm(p + np.clip((x - p) @ d / dd, 0.0, 1.0) * d - x) <= tol for x in (a, b)):
-                return s
-        return -1
+            # one segment holding both ends (a net vertex may sit inside a segment)
+            if all(np.linalg.norm(p + np.clip((x - p) @ e / ee, 0.0, 1.0) * e - x) <= tol for x in (a, b)):
+                return [k]
+            if dd == 0 or any(np.linalg.norm(a + ((x - a) @ d / dd) * d - x) > tol for x in (p, q)):
+                continue
+            t0, t1 = sorted(((p - a) @ d / dd, (q - a) @ d / dd))
+            if t1 > 0.0 and t0 < 1.0:
+                spans.append((max(t0, 0.0), min(t1, 1.0)))
+                members.append(k)
+        reach = 0.0
+        for t0, t1 in sorted(spans):
+            if t0 * np.sqrt(dd) > reach * np.sqrt(dd) + tol:
+                return []
+            reach = max(reach, t1)
+        return members if spans and (1.0 - reach) * np.sqrt(dd) <= tol else []
 
     corners, ids, edges = [], [], []
     for k, poly in enumerate(particle.nets):
@@ -167,14 +185,18 @@ def net_corners(particle: Particle) -> tuple[np.ndarray, np.ndarray, np.ndarray]
         for j in range(len(poly)):
             prev, here, nxt = poly[j - 1], poly[j], poly[(j + 1) % len(poly)]
             e1, e2 = along_backbone(prev, here), along_backbone(here, nxt)
-            if e1 >= 0 and e2 >= 0:
-                found.append((here, (e1, e2)))
-        for c, e in found or [(v, (-1, -1)) for v in poly]:
+            if e1 and e2:
+                found.append((here, e1 + e2))
+        for c, e in found or [(v, [-1, -1]) for v in poly]:
             corners.append(c - particle.centroid)
             ids.append(k)
             edges.append(e)
+    width = max([2] + [len(e) for e in edges])
+    table = np.full((len(edges), width), -1, dtype=np.int64)
+    for row, e in zip(table, edges):
+        row[: len(e)] = e
     return (np.ascontiguousarray(np.array(corners).reshape(-1, 3)), np.array(ids, dtype=np.int64),
-            np.ascontiguousarray(np.array(edges, dtype=np.int64).reshape(-1, 2)))
+            np.ascontiguousarray(table))
 
 
 def placement_centre(particle: Particle, centre: str) -> np.ndarray:
