@@ -1,14 +1,13 @@
 # Best design of `meshstaple optimize` on barbed_staple (results/optimize_benchmark/barbed_staple.optuna.sqlite):
-# phi_t = 4.01245 ± 0.01 (trial 1007, 2890000 samples per stage, seed 5318020805095768385).
+# phi_t = 5.39532 ± 0.0134 (trial 1005, 1720000 samples per stage, seed 585209579533085471).
 # `meshstaple run` on this file gives these numbers again; `meshstaple export` prints it.
 particle:
   kind: barbed_staple
-  leg: 0.48882236714380645
-  angle: 45.20557793574763
-  twist: 13.228768206178906
-  barb_length: 0.02375051486899562
-  barb_angle: 163.50428599022726
-  barb_position: 0.8539033887901216
+  leg: 0.568438190247852
+  angle: 51.000623189652764
+  twist: 25.78652650040862
+  barb_length: 0.021265663059096107
+  barb_angle: 10.219233817688677
 model:
   outputs:
   - v_ex
@@ -19,5 +18,5 @@ model:
   - p_t
   - phi_t
 sampling:
-  samples: 2890000
-  seed: 5318020805095768385
+  samples: 1720000
+  seed: 585209579533085471
