@@ -172,12 +172,13 @@ def net_corners(particle: Particle) -> tuple[np.ndarray, np.ndarray, np.ndarray]
             if t1 > 0.0 and t0 < 1.0:
                 spans.append((max(t0, 0.0), min(t1, 1.0)))
                 members.append(k)
+        length = np.sqrt(dd)
         reach = 0.0
         for t0, t1 in sorted(spans):
-            if t0 * np.sqrt(dd) > reach * np.sqrt(dd) + tol:
+            if (t0 - reach) * length > tol:  # a gap between the covering segments
                 return []
             reach = max(reach, t1)
-        return members if spans and (1.0 - reach) * np.sqrt(dd) <= tol else []
+        return members if spans and (1.0 - reach) * length <= tol else []
 
     corners, ids, edges = [], [], []
     for k, poly in enumerate(particle.nets):
