@@ -48,7 +48,7 @@ from meshstaple.config import Config, ModelSpec, SamplingSpec
 from meshstaple.model.excluded_volume import ExcludedVolume
 from meshstaple.model.montecarlo import Budget
 from meshstaple.model.pipeline import run_particle
-from meshstaple.model.tbt import ThrowBounceTangle
+from meshstaple.model.tbt import MESH_NORMALS, ThrowBounceTangle
 from meshstaple.particle import staple
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -164,6 +164,8 @@ def main() -> None:
     parser.add_argument("--mesh", action="store_true", help="also the mesh engine against the capsule engine")
     parser.add_argument("--convergence", action="store_true",
                         help="also the round staple on meshes of n sides against the capsules (the 1/n^2 law)")
+    parser.add_argument("--mesh-normals", choices=MESH_NORMALS, default="wire",
+                        help="sampling.mesh_normals of the convergence run (default: wire)")
     parser.add_argument("--only", action="store_true", help="skip the capsule stage and full-model tables")
     args = parser.parse_args()
     yardstick_time()  # compile
@@ -180,7 +182,7 @@ def main() -> None:
     if args.mesh:
         mesh_against_capsule()
     if args.convergence:
-        convergence()
+        convergence(normals=args.mesh_normals)
     print(f"\nload average at end: {load()}")
 
 
@@ -221,7 +223,7 @@ CONVERGENCE_SEED = 7
 DEFICIT_ONLY = {128: 1024}  # too few placements for flips: the first-contact deficit only
 
 
-def convergence(placements=None, deficit_only=None, batches: int = CONVERGENCE_BATCHES) -> None:
+def convergence(placements=None, deficit_only=None, batches: int = CONVERGENCE_BATCHES, normals: str = "wire") -> None:
     """Round staple, d/l = 0.067: meshes of n sides against the exact capsules, on common random numbers.
 
     The same seed gives both engines the same placements, throws and bounce draws (counter-based streams),
@@ -235,6 +237,8 @@ def convergence(placements=None, deficit_only=None, batches: int = CONVERGENCE_B
       p_t; trapped among placements engaged on both: p_et), binomial errors;
     * the differences of the estimates p_v ... p_t with paired standard errors from ``batches`` batch
       means, and their z-scores.
+
+    ``normals``: the meshes' contact normals (``sampling.mesh_normals``: the round wire's, or the facets').
 
     Slopes are weighted least-squares fits of log(measure) on log(n) (weights from the errors), with their
     standard errors, over all n and between neighbouring n.
@@ -271,11 +275,12 @@ def convergence(placements=None, deficit_only=None, batches: int = CONVERGENCE_B
         return [ratio_product(acc, REGISTRY[o].ratios).value for o in names]
 
     print(f"\n## round staple d/l = 0.067 on meshes of n sides against the capsules, common random numbers "
-          f"(seed {CONVERGENCE_SEED}, {numba.get_num_threads()} numba thread(s), load average {load()})")
+          f"(seed {CONVERGENCE_SEED}, mesh_normals {normals}, {numba.get_num_threads()} numba thread(s), "
+          f"load average {load()})")
     deficit, flips, diffs, walls = {}, {}, {}, {}
     for n in sorted(set(placements) | set(deficit_only)):
         count = placements.get(n, deficit_only.get(n))
-        model = ThrowBounceTangle(backend="mesh", segments=n)
+        model = ThrowBounceTangle(backend="mesh", segments=n, mesh_normals=normals)
         t0 = time.perf_counter()
         model.pair(p)
         build = time.perf_counter() - t0

@@ -32,9 +32,11 @@ def roundtrip(section: str, folder: Path, samples: int, segments: int = 16) -> d
     surface = load_mesh_particle(path, nets=[report.file_points(net).tolist() for net in design.nets],
                                  reference_length=design.reference_length)
     # the default sector trap follows a branch's centreline through the net; a surface has none, so both
-    # runs name the blocked trap (the mesh engine refuses a corner-following trap on a solid branch)
+    # runs name the blocked trap (the mesh engine refuses a corner-following trap on a solid branch); a
+    # surface has no wire either, so both bounce about the facets' normals: the runs differ by the file alone
     config = Config(model=ModelSpec(outputs=OUTPUTS, crossing="surface", trap="blocked"),
-                    sampling=SamplingSpec(samples=samples, seed=1, backend="mesh", segments=segments))
+                    sampling=SamplingSpec(samples=samples, seed=1, backend="mesh", segments=segments,
+                                          mesh_normals="facets"))
     return {"generated": run_particle(design, config).results, "imported": run_particle(surface, config).results}
 
 

@@ -18,49 +18,50 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # Config.hash() of these designs (sweep stores are keyed by it): unchanged by the rewrite of the declaration;
 # they change only when a key joins the declaration (the rqmc keys did, and auto now means rqmc; the
-# throw-bounce-tangle reading keys of issue 10 did, and so did its change of the default reading). DESIGNS: the number of designs of each sweep config
+# throw-bounce-tangle reading keys of issue 10 did, and so did its change of the default reading; sampling.mesh_normals
+# did). DESIGNS: the number of designs of each sweep config
 # and the sha256 of their keys in order.
 HASHES = {
-    "configs/barbed_staple.yaml": "becb7ea64594da21",
-    "configs/custom_backbone.yaml": "9729d96ce4b3908f",
-    "configs/hooked_staple.yaml": "9c85bbd88382750a",
-    "configs/paper/fig11_twist.yaml": "94258a1f85f42fd8",
-    "configs/paper/fig12_pancake.yaml": "e013e6ebb2b67158",
-    "configs/paper/fig13_design_map.yaml": "e944de5c50488309",
-    "configs/paper/fig3_5_theta.yaml": "94258a1f85f42fd8",
-    "configs/paper/fig7_leg.yaml": "94258a1f85f42fd8",
-    "configs/paper/fig9_thickness.yaml": "8a472b130aa80199",
-    "configs/square_thick_staple.yaml": "d868a3bc55fd07c2",
-    "configs/standard_staple.yaml": "0525086aa6948afd",
-    "configs/star.yaml": "d45cfc0168ddbf3e",
-    "configs/twisted_staple.yaml": "74728a9bf82686d0",
+    "configs/barbed_staple.yaml": "ddba543c435036d2",
+    "configs/custom_backbone.yaml": "6f36735fb2fadcde",
+    "configs/hooked_staple.yaml": "81592b6c45fb1e2d",
+    "configs/paper/fig11_twist.yaml": "cfb0923852f5e359",
+    "configs/paper/fig12_pancake.yaml": "a11afd80c9fdf768",
+    "configs/paper/fig13_design_map.yaml": "af53898e7eef9b05",
+    "configs/paper/fig3_5_theta.yaml": "cfb0923852f5e359",
+    "configs/paper/fig7_leg.yaml": "cfb0923852f5e359",
+    "configs/paper/fig9_thickness.yaml": "14e284bd71a4ab1a",
+    "configs/square_thick_staple.yaml": "08ad7744d7036e8a",
+    "configs/standard_staple.yaml": "8ebd871ea292ea8d",
+    "configs/star.yaml": "f37abc6974c7e623",
+    "configs/twisted_staple.yaml": "dc35e2976335aea1",
 }
 DESIGNS = {
-    "configs/paper/fig11_twist.yaml": (38, "ecd47b3741e62dd4"),
-    "configs/paper/fig12_pancake.yaml": (38, "68011b4e4f661cd6"),
-    "configs/paper/fig13_design_map.yaml": (5750, "94c763432cc65f3f"),
-    "configs/paper/fig3_5_theta.yaml": (37, "9667afe5db37c1ef"),
-    "configs/paper/fig7_leg.yaml": (30, "d2155deef1fe4a1c"),
-    "configs/paper/fig9_thickness.yaml": (7, "d7944b024c181da7"),
+    "configs/paper/fig11_twist.yaml": (38, "c47ede14d0509c6d"),
+    "configs/paper/fig12_pancake.yaml": (38, "20535b5b5c3a7631"),
+    "configs/paper/fig13_design_map.yaml": (5750, "6ad393f8d4e3c2d4"),
+    "configs/paper/fig3_5_theta.yaml": (37, "845f9092aa2c2d64"),
+    "configs/paper/fig7_leg.yaml": (30, "ec5834d365cdae2e"),
+    "configs/paper/fig9_thickness.yaml": (7, "bb72d0f0d3168f3e"),
 }
 RAW_HASHES = [
-    ({"particle": {"angle": 60}}, "a255c58ee83ec6d6"),
-    ({"sampling": {"samples": 100000.0}}, "28159903dcd8bdae"),
-    ({"particle": {"cross_section": {"rectangle": [0.03, 0.05]}}}, "79bdb11ce0d214c0"),
-    ({"particle": {"kind": "zshape", "cross_section": "square", "twist": 30}}, "0c2fcf4947eb4623"),
-    ({"particle": {"kind": "star", "arms": 6, "layout": "spatial", "arm": 0.7}}, "142f83ceb1248338"),
-    ({"particle": {"kind": "sphere", "diameter": 1}}, "f690f7ed8109f884"),
-    ({"particle": {"kind": "barbed_staple", "barb_position": 0.5, "catch_net": "legs"}}, "d7efaf4ca7a78a20"),
+    ({"particle": {"angle": 60}}, "aede9455b54f8e88"),
+    ({"sampling": {"samples": 100000.0}}, "6e7bb7ea368ef9c4"),
+    ({"particle": {"cross_section": {"rectangle": [0.03, 0.05]}}}, "406bef26107ebbc6"),
+    ({"particle": {"kind": "zshape", "cross_section": "square", "twist": 30}}, "2bf190297c3d3851"),
+    ({"particle": {"kind": "star", "arms": 6, "layout": "spatial", "arm": 0.7}}, "3674e63693776bc3"),
+    ({"particle": {"kind": "sphere", "diameter": 1}}, "2caba3127fbb16e3"),
+    ({"particle": {"kind": "barbed_staple", "barb_position": 0.5, "catch_net": "legs"}}, "69fdafcee3df5d6e"),
     ({"particle": {"kind": "backbone", "nodes": [[0, 0, 0], [1, 0, 0], [1, 1, 0]], "edges": [[0, 1], [1, 2]],
-                   "nets": [[0, 1, 2]]}}, "196be6a67da465af"),
+                   "nets": [[0, 1, 2]]}}, "a44311767ba58d9b"),
     ({"particle": {"kind": "mesh", "file": "part.stl", "nets": [[[0, 0, 0], [1, 0, 0], [0, 1, 0]]]}},
-     "082ed3e7f39261bb"),
+     "daae0cc202d4fc3c"),
     ({"model": {"orientation": "pancake", "pancake_rule": "minimum", "outputs": "phi", "sampling_radius": 2,
                 "placement_centre": "box", "bounce": "reflection_cone", "bounce_cone": 30, "trap": "corner"}},
-     "56fb5071a32cbec2"),
+     "1cbb077c7d234933"),
     ({"sampling": {"seed": 0, "backend": "mesh", "estimator": "plain", "target_rse": 0.01, "time_budget": 10,
-                   "directions": 4, "segments": 16, "chunk": 1024, "tbt_chunk": 512}}, "1c2f3ae77a452044"),
-    ({"particle": {"reference_length": 2}}, "054e9ea03631ff9b"),
+                   "directions": 4, "segments": 16, "chunk": 1024, "tbt_chunk": 512}}, "13cbc48194e5bbdf"),
+    ({"particle": {"reference_length": 2}}, "9774b16eb10db02b"),
 ]
 
 

@@ -293,6 +293,54 @@ def test_first_contact_deficit_of_inscribed_polygons_falls_as_one_over_n_squared
     assert 4 * math.cos(math.pi / 32) ** 2 - 1e-4 <= ratio <= 4
 
 
+def test_wire_normals_of_a_round_mesh_fall_as_one_over_n_squared_and_facets_as_one_over_n():
+    """The contact normal of a round staple's mesh against the capsules', throw by throw (300 fixed throws).
+
+    A facet's normal is up to pi/n off the round wire's (and an edge pair's cross product is arbitrary
+    where the wires run nearly parallel), so with ``mesh_normals: facets`` the mean angle halves from
+    n = 12 to 24 (first order: ratio 2; measured 2.04). With ``wire`` the normal is the capsule frame of
+    the touching triangles' backbone segments at the mesh's contact, off only through the contact's
+    O(1/n^2) delay: ratio 4 at second order (measured 4.15). The bounds are 2.6 and 3.2, between the
+    two orders; and at n = 24 the wire's mean angle is below a tenth of the facets' (measured 0.064).
+    """
+    from meshstaple._kernels import capsules as kc
+    from meshstaple.model.tbt import capsule_pair
+
+    d = 0.067
+    p = staple(angle=60, leg=0.5, diameter=d)
+    rng = np.random.default_rng(5)
+    rot = Rotation.random(300, random_state=rng).as_matrix()
+    x = rng.normal(size=(300, 3))
+    x *= (1.2 / np.linalg.norm(x, axis=1))[:, None]
+    u = -x / 1.2 + 0.3 * rng.normal(size=(300, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+
+    def normals(pair, frame, contact):
+        s = np.full(len(rot), np.inf)
+        n = np.full((len(rot), 3), np.nan)
+        for i in range(len(rot)):
+            r = matrix9(rot[i])
+            s[i], a, b = contact(pair.engine, pair, r, *x[i], *u[i], -math.inf, False)
+            if np.isfinite(s[i]) and a >= 0:
+                n[i] = frame(pair.engine, pair, r, *x[i], *u[i], s[i], a, b)[3:]
+        return s, n
+
+    s_cap, n_cap = normals(capsule_pair(p), kc.capsule_contact_frame, kc.capsule_contact)
+    mean = {}
+    for n in (12, 24):
+        wire = mesh_pair(p, segments=n, normals="wire")
+        facets = wire._replace(engine=wire.engine._replace(wire_normals=False))  # the same mesh and trees
+        for name, pair in (("wire", wire), ("facets", facets)):
+            s, m = normals(pair, km.mesh_contact_frame, km.mesh_contact)
+            both = np.isfinite(s) & np.isfinite(s_cap)
+            both[both] = np.abs(s[both] - s_cap[both]) < 0.5 * d  # the same contact, not another part
+            assert both.sum() > 150
+            mean[name, n] = np.degrees(np.arccos(np.clip((m[both] * n_cap[both]).sum(1), -1.0, 1.0))).mean()
+    assert mean["facets", 12] / mean["facets", 24] < 2.6
+    assert mean["wire", 12] / mean["wire", 24] > 3.2
+    assert mean["wire", 24] < 0.1 * mean["facets", 24]
+
+
 @pytest.mark.parametrize("section", ["round", "square"])
 def test_exported_design_reloaded_as_a_surface_gives_the_same_answers(section, tmp_path):
     """examples/stl_roundtrip.py at a small budget: every estimate within 3 standard errors."""

@@ -36,6 +36,13 @@ Capsule proxies (particles with a backbone)
 The contact of a throw is the piece the line entered by: its normal is the
 face normal (vertex against face) or the cross product of the two edges,
 turned against u, so that bouncing into the half-space it bounds leaves D.
+On a round design's mesh (``wire_normals``) the contact point and normal
+are instead the round wire's that the mesh is inscribed in: the capsule
+frame of the two backbone segments the touching triangles belong to, at
+the mesh's contact. A facet's normal is up to pi/n off the wire's (a first
+order error, which flips the trapped outcome of about 1/n of the engaged
+throws); the wire's frame at the mesh's contact is off only by the contact's
+O(1/n^2) delay.
 
 Engagement
     ``solid`` false (designs with a backbone, ``model.crossing:
@@ -69,7 +76,7 @@ from meshstaple._kernels.engines import (
 from meshstaple._kernels.geometry import cross, dot, orthonormal_pair, ray_sphere, segment_segment_closest_xyz
 from meshstaple._kernels.intervals import coverage_end, keep_interval, pair_interval, polygon_interval
 from meshstaple._kernels.overlap import chains_overlap, matrix9, pose_point
-from meshstaple._kernels.toi import chain_impact
+from meshstaple._kernels.toi import chain_impact, impact_contact
 
 __all__ = ["Meshes", "Tree", "build_tree", "subdivide", "triangle_pair_interval", "first_meeting", "soups_meet", "soup_intervals",
            "solid_net_flags", "LEAF", "GROW"]
@@ -111,7 +118,9 @@ class Meshes(NamedTuple):
     order is not used: ``order`` maps back); solid : the branch is the solid
     (see the module docstring); r_in, r_out : capsule proxy radii (0 without
     backbone); tau_in, tau_out : their prism thresholds; grow : the pieces'
-    widening [length].
+    widening [length]; wire_normals : a contact's normal is the round
+    wire's that the mesh stands for (``sampling.mesh_normals: wire``, round
+    designs only: see :func:`mesh_contact_frame`), not the piece's.
     """
 
     tree: Tree
@@ -123,6 +132,7 @@ class Meshes(NamedTuple):
     tau_in: np.ndarray
     tau_out: np.ndarray
     grow: float
+    wire_normals: bool
 
 
 def subdivide(tris: np.ndarray, longest: float, segment: np.ndarray | None = None):
@@ -685,11 +695,14 @@ def mesh_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
 @ENGINES.rule("mesh", Meshes, operation=contact_frame)
 @nb.njit(cache=True)
 def mesh_contact_frame(engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j):
-    """Point on 1 and normal (1 to 2, against u) of the piece the throw entered by."""
+    """Point on 1 and normal (1 to 2, against u) of the piece the throw entered by (the wire's: ``wire_normals``)."""
     if i < 0:
         return np.nan, np.nan, np.nan, -ux, -uy, -uz
     f = i // 16
     piece = i % 16
+    if engine.wire_normals and engine.tri_segment[f] >= 0 and engine.tri_segment[j] >= 0:
+        return impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, engine.tri_segment[f],
+                              engine.tri_segment[j], pair.one.radius)
     a = _triangle(engine.tree.tris, f)
     b = _posed_triangle(engine.tree.tris, j, r, tx + s * ux, ty + s * uy, tz + s * uz)
     if piece < 3:

@@ -79,6 +79,8 @@ class SamplingSpec(Section):
     directions: int = key(1, Count(1, MAX_DIRECTIONS, "throw directions per placement"),
                           "K throw directions per placement (1: one uniform direction)")
     segments: int = key(32, SEGMENTS, "circular segments of the meshes of the mesh engine")
+    mesh_normals: str = key("wire", Choice(("wire", "facets")), "mesh engine's contact normal on a round design: "
+                            "the round wire's or the facet's")
     chunk: int = key(65536, Count(1, MAX_CHUNK, "samples held in memory at once"), "V_ex samples per chunk",
                      stream=True)
     tbt_chunk: int = key(4096, Count(1, MAX_CHUNK, "samples held in memory at once"),

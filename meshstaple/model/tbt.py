@@ -258,6 +258,8 @@ def capsule_pair(particle: Particle, crossing: str = "centreline", other: Partic
 
 # Corner-following trap rules: they track a backbone branch's crossing point through the net.
 CORNER_TRAPS = ("corner", "wedged", "sector")
+# The mesh engine's contact normal on a round design (sampling.mesh_normals): the round wire's, or the facet's.
+MESH_NORMALS = ("wire", "facets")
 _MESH_PAIRS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
@@ -266,14 +268,22 @@ def solid_branches(particle: Particle, crossing: str) -> bool:
     return named_rule(CROSSINGS, crossing).name == "surface" or len(particle.edges) == 0
 
 
-def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 32, progress=None) -> kt.Pair:
+def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 32, progress=None,
+              normals: str = "wire") -> kt.Pair:
     """The kernel arrays of a pair of copies of any particle on the mesh engine (:mod:`meshstaple._kernels.meshes`).
 
     The mesh is :func:`meshstaple.mesh.build.build_mesh` at ``segments``
     (the surface itself for ``kind: mesh``); the branches are the backbone's
     centrelines for ``crossing: centreline`` on a design with a backbone and
     the solid otherwise (:func:`solid_branches`). Cached per particle,
-    crossing and segments.
+    crossing, segments and normals.
+
+    ``normals`` (``sampling.mesh_normals``): ``wire``, a round design's
+    contact normal is the round wire's (the capsule frame of the touching
+    triangles' backbone segments, see
+    :func:`~meshstaple._kernels.meshes.mesh_contact_frame`); ``facets``, the
+    normal of the mesh's piece. Meshes of other sections are exact and
+    ``kind: mesh`` has no wire: their normals are the pieces' either way.
 
     ``progress``, if given, is called as ``progress(done, total)`` in
     triangles while the pair is built: (0, the mesh's triangle estimate)
@@ -281,7 +291,7 @@ def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 
     trees (:func:`~meshstaple._kernels.meshes.build_tree`) out of their
     number after subdivision. A cached pair reports nothing.
     """
-    key = (named_rule(CROSSINGS, crossing).name, int(segments))
+    key = (named_rule(CROSSINGS, crossing).name, int(segments), _choice("sampling.mesh_normals", normals, MESH_NORMALS))
     cached = _MESH_PAIRS.setdefault(particle, {})
     if key in cached:
         return cached[key]
@@ -320,7 +330,7 @@ def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 
     net_tree = km.build_tree(body.tris, progress=lambda done, _: tell(len(tris) + done, total))
     engine = km.Meshes(tree, tri_segment, net_tree, solid, r_in, r_out,
                        pair_thresholds(segs, segs, 2.0 * r_in), pair_thresholds(segs, segs, 2.0 * r_out),
-                       km.GROW * bounding)
+                       km.GROW * bounding, normals == "wire" and particle.is_round and segment is not None)
     rho = 2.0 * body.radius
     pair = kt.Pair(body, body, rho, 2.0 * bounding, pair_thresholds(segs, segs, rho), reach_f, reach_b, rule, radius,
                    radius, 1e-9 * bounding, engine)
@@ -340,14 +350,15 @@ def engine_name(particle: Particle, backend: str) -> str:
 
 
 def tbt_pair(particle: Particle, crossing: str = "centreline", backend: str = "auto", segments: int = 32,
-             progress=None) -> kt.Pair:
+             progress=None, normals: str = "wire") -> kt.Pair:
     """The kernel arrays of the pair on the engine ``backend`` picks (:func:`capsule_pair` or :func:`mesh_pair`).
 
     ``progress(done, total)``: the mesh pair's build (:func:`mesh_pair`); capsule pairs report nothing.
+    ``normals``: the mesh engine's contact normals (:func:`mesh_pair`).
     """
     if engine_name(particle, backend) == "capsule":
         return capsule_pair(particle, crossing)
-    return mesh_pair(particle, crossing, segments, progress)
+    return mesh_pair(particle, crossing, segments, progress, normals)
 
 
 def _pose(rotation, position):
@@ -521,6 +532,9 @@ class ThrowBounceTangle:
         meshes otherwise; see :func:`tbt_pair`).
     segments : int
         Sides of the meshes' cylinders and balls (mesh engine).
+    mesh_normals : {"wire", "facets"}
+        The mesh engine's contact normal on a round design: the round wire's
+        or the mesh piece's (:func:`mesh_pair`).
     """
 
     def __init__(
@@ -538,6 +552,7 @@ class ThrowBounceTangle:
         throw_limit: str = "none",
         backend: str = "auto",
         segments: int = 32,
+        mesh_normals: str = "wire",
     ):
         named_rule(BOUNCES, bounce)
         named_rule(TRAPS, trap)
@@ -554,13 +569,14 @@ class ThrowBounceTangle:
         self.trap = trap
         self.backend = _choice("sampling.backend", backend, BACKENDS)
         self.segments = int(segments)
+        self.mesh_normals = _choice("sampling.mesh_normals", mesh_normals, MESH_NORMALS)
 
     @classmethod
     def from_spec(cls, model, sampling) -> "ThrowBounceTangle":
         """Build from the config's model and sampling sections."""
         return cls(model.orientation, model.pancake_rule, sampling.directions, model.bounce, model.bounce_cone,
                    model.trap, model.placement_centre, model.weighting, model.crossing, model.placement,
-                   model.throw_limit, sampling.backend, sampling.segments)
+                   model.throw_limit, sampling.backend, sampling.segments, sampling.mesh_normals)
 
     def _bounce_rule(self):
         rule = named_rule(BOUNCES, self.bounce)
@@ -591,7 +607,7 @@ class ThrowBounceTangle:
     def pair(self, particle: Particle, progress=None) -> kt.Pair:
         """The kernel arrays of the pair on this model's engine (:meth:`check` first; ``progress``: :func:`tbt_pair`)."""
         self.check(particle)
-        return tbt_pair(particle, self.crossing, self.backend, self.segments, progress)
+        return tbt_pair(particle, self.crossing, self.backend, self.segments, progress, self.mesh_normals)
 
     def kernel_arguments(self, particle: Particle, r_ex: float, outputs=("p_v", "p_e", "p_et", "p_t"),
                          build_progress=None):
