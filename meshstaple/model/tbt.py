@@ -291,7 +291,8 @@ def mesh_pair(particle: Particle, crossing: str = "centreline", segments: int = 
     trees (:func:`~meshstaple._kernels.meshes.build_tree`) out of their
     number after subdivision. A cached pair reports nothing.
     """
-    key = (named_rule(CROSSINGS, crossing).name, int(segments), _choice("sampling.mesh_normals", normals, MESH_NORMALS))
+    normals = _choice("sampling.mesh_normals", normals, MESH_NORMALS)
+    key = (named_rule(CROSSINGS, crossing).name, int(segments), normals)
     cached = _MESH_PAIRS.setdefault(particle, {})
     if key in cached:
         return cached[key]
