@@ -30,19 +30,26 @@ from tests.test_config_properties import SECTIONS, configs, mutated
 CHEAP = settings(max_examples=12, deadline=None, derandomize=True,
                  suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 COMPILED = ("bounce", "trap", "crossing", "weighting")
+# a star's exact volume (pf) costs O(arms^2) per quadrature ray at its hub: 51 arms take 45 s; the volume's
+# own tests cover many-armed hubs, so the CLI examples keep to 8
+MAX_ARMS = 8
 CAPS = {"samples": 128, "chunk": 64, "tbt_chunk": 64, "segments": 8, "directions": 4, "rotation_points": 4,
         "scrambles": 16}
 
 
 def cheap(raw: dict) -> dict:
-    """The same config with its sizes capped and the TBT rules at their defaults (each rule combination
-    compiles its own kernel: the config tests cover their values). Values of another type are left for
+    """The same config with its sizes and a star's arms capped and the TBT rules at their defaults (each rule
+    combination compiles its own kernel: the config tests cover their values). Values of another type are left for
     the rules to refuse."""
     model = raw.get("model")
     if isinstance(model, dict):
         for key in COMPILED:
             if model.get(key) in ModelSpec.rule(key).options:
                 model.pop(key)
+    particle = raw.get("particle")
+    arms = particle.get("arms") if isinstance(particle, dict) else None
+    if isinstance(arms, int) and not isinstance(arms, bool) and arms > MAX_ARMS:
+        particle["arms"] = MAX_ARMS
     sampling = raw.get("sampling")
     if isinstance(sampling, dict):
         for key, cap in CAPS.items():

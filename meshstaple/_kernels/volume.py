@@ -11,20 +11,64 @@ from meshstaple._kernels.geometry import point_segment_dist2
 
 
 @nb.njit(cache=True)
-def _owned_radius(segs, skip, nskip, x0, y0, z0, ux, uy, uz, r):
+def _equidistant(x0, y0, z0, ux, uy, uz, a, b):
+    """Least rho >= 0 at which x0 + rho u is as near segment [a, b] as rho; inf if none.
+
+    Each piece of the segment's distance gives a closed form: against an
+    end point w = x0 - a, |w + rho u|^2 = rho^2 is linear in rho; against
+    the interior it is the quadratic C + B rho + A rho^2 = 0 with A <= 0 <= C
+    (one root of each sign). A root counts where its piece is the nearest
+    (the projection's parameter in its range).
+    """
+    ex = b[0] - a[0]
+    ey = b[1] - a[1]
+    ez = b[2] - a[2]
+    ee = ex * ex + ey * ey + ez * ez
+    wx = x0 - a[0]
+    wy = y0 - a[1]
+    wz = z0 - a[2]
+    we = wx * ex + wy * ey + wz * ez
+    ue = ux * ex + uy * ey + uz * ez
+    best = np.inf
+    for end in range(2):
+        cx = wx if end == 0 else x0 - b[0]
+        cy = wy if end == 0 else y0 - b[1]
+        cz = wz if end == 0 else z0 - b[2]
+        cu = cx * ux + cy * uy + cz * uz
+        if cu < 0.0:
+            rho = -(cx * cx + cy * cy + cz * cz) / (2.0 * cu)
+            t = (we + rho * ue) / ee if ee > 0.0 else 0.0
+            if (end == 0 and t <= 0.0) or (end == 1 and t >= 1.0) or ee == 0.0:
+                best = min(best, rho)
+    if ee > 0.0:
+        big_a = -ue * ue / ee
+        big_b = 2.0 * (wx * ux + wy * uy + wz * uz - we * ue / ee)
+        big_c = max(wx * wx + wy * wy + wz * wz - we * we / ee, 0.0)
+        if big_a == 0.0:
+            rho = -big_c / big_b if big_b < 0.0 else np.inf
+        else:
+            root = math.sqrt(big_b * big_b - 4.0 * big_a * big_c)
+            rho = (-0.5 * (big_b + root)) / big_a if big_b >= 0.0 else big_c / (0.5 * (root - big_b))
+        t = (we + rho * ue) / ee
+        if 0.0 <= t <= 1.0:
+            best = min(best, rho)
+    return best
+
+
+@nb.njit(cache=True)
+def _owned_radius(segs, skip, x0, y0, z0, ux, uy, uz, r):
     """Largest rho <= r such that x0 + rho u is no closer to any competing segment.
 
     Along the ray, dist(x, seg_j) - rho is non-increasing (distance is
-    1-Lipschitz), so the owned part of the ray is an interval [0, rho*],
-    found by bisection. ``skip[:nskip]`` lists segments that do not compete.
+    1-Lipschitz), so the owned part of the ray is an interval [0, rho*].
+    Its end against each segment is :func:`_equidistant`'s closed form,
+    kept where the sign change is confirmed within 1e-12 of it; otherwise
+    (rounding at a piece's edge) it is found by bisection.
+    ``skip`` (m,) bool marks the segments that do not compete.
     """
     best = r
     for j in range(segs.shape[0]):
-        excluded = False
-        for k in range(nskip):
-            if skip[k] == j:
-                excluded = True
-        if excluded:
+        if skip[j]:
             continue
         a = segs[j, 0]
         b = segs[j, 1]
@@ -35,6 +79,15 @@ def _owned_radius(segs, skip, nskip, x0, y0, z0, ux, uy, uz, r):
             continue
         if point_segment_dist2(x0, y0, z0, a[0], a[1], a[2], b[0], b[1], b[2]) <= 0.0:
             return 0.0
+        rho = min(_equidistant(x0, y0, z0, ux, uy, uz, a, b), best)
+        below = rho * (1.0 - 1e-12) - 1e-15 * r
+        above = min(rho * (1.0 + 1e-12) + 1e-15 * r, best)
+        if (below <= 0.0 or math.sqrt(point_segment_dist2(x0 + below * ux, y0 + below * uy, z0 + below * uz,
+                                                          a[0], a[1], a[2], b[0], b[1], b[2])) > below) and \
+                math.sqrt(point_segment_dist2(x0 + above * ux, y0 + above * uy, z0 + above * uz,
+                                              a[0], a[1], a[2], b[0], b[1], b[2])) <= above:
+            best = rho
+            continue
         lo = 0.0
         hi = best
         for _ in range(56):
@@ -106,8 +159,8 @@ def union_volume_quadrature(segs, r, n, tasks, node_pos, node_axis, node_ref, no
         gx = ey * fz - ez * fy
         gy = ez * fx - ex * fz
         gz = ex * fy - ey * fx
-        skip = np.empty(1, dtype=np.int64)
-        skip[0] = i
+        skip = np.zeros(segs.shape[0], dtype=np.bool_)
+        skip[i] = True
         t0 = tasks[task, 1]
         span = tasks[task, 2] - t0
         nt = min(max(n, int(math.ceil(n * span / r))), 256 * n)
@@ -122,7 +175,7 @@ def union_volume_quadrature(segs, r, n, tasks, node_pos, node_axis, node_ref, no
                 psi = (ip + 0.5) * dpsi
                 c = math.cos(psi)
                 s = math.sin(psi)
-                rho = _owned_radius(segs, skip, 1, x0, y0, z0, c * fx + s * gx, c * fy + s * gy, c * fz + s * gz, r)
+                rho = _owned_radius(segs, skip, x0, y0, z0, c * fx + s * gx, c * fy + s * gy, c * fz + s * gz, r)
                 acc += 0.5 * rho * rho
         cyl[task] = acc * dpsi * dt
     for k in nb.prange(q):
@@ -136,7 +189,9 @@ def union_volume_quadrature(segs, r, n, tasks, node_pos, node_axis, node_ref, no
         gz = nx * fy - ny * fx
         lo = inc_ptr[k]
         hi = inc_ptr[k + 1]
-        skip = inc_seg[lo:hi].copy()
+        skip = np.zeros(segs.shape[0], dtype=np.bool_)
+        for e in range(lo, hi):
+            skip[inc_seg[e]] = True
         nphi = max(4, int(math.ceil(npsi * node_dphi[k] / (2.0 * math.pi))))
         dphi = node_dphi[k] / nphi
         nmu = 2 * n
@@ -159,7 +214,7 @@ def union_volume_quadrature(segs, r, n, tasks, node_pos, node_axis, node_ref, no
                             inside = False
                     if not inside:
                         continue
-                rho = _owned_radius(segs, skip, hi - lo, p[0], p[1], p[2], ux, uy, uz, r)
+                rho = _owned_radius(segs, skip, p[0], p[1], p[2], ux, uy, uz, r)
                 acc += rho * rho * rho / 3.0
         balls[k] = acc * dmu * dphi
     return cyl.sum() + balls.sum()
