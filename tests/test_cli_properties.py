@@ -30,8 +30,8 @@ from tests.test_config_properties import SECTIONS, configs, mutated
 CHEAP = settings(max_examples=12, deadline=None, derandomize=True,
                  suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 COMPILED = ("bounce", "trap", "crossing", "weighting")
-# a star's exact volume (pf) costs O(arms^2) per quadrature ray at its hub: 51 arms take 45 s; the volume's
-# own tests cover many-armed hubs, so the CLI examples keep to 8
+# a star's exact volume (pf) costs O(arms^2) per quadrature ray at its hub: 51 arms take 45 s; test_mesh_build
+# checks a 7-armed star's volume against its mesh, so the CLI examples keep to 8
 MAX_ARMS = 8
 CAPS = {"samples": 128, "chunk": 64, "tbt_chunk": 64, "segments": 8, "directions": 4, "rotation_points": 4,
         "scrambles": 16}
