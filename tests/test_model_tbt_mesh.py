@@ -170,16 +170,19 @@ def test_round_mesh_converges_to_capsules_on_common_random_numbers():
 
 
 def _first_contacts(pair, frame, contact, rot, x, u):
-    """(k,) distances and (k, 3) contact points on particle 1 of a kernel pair along the throws."""
+    """(k,) distances and (k, 6) contact frames of a kernel pair along the throws.
+
+    A frame is the contact point on particle 1 and the unit normal from 1 to 2; inf and NaN on a miss.
+    """
     out = np.full(len(rot), np.inf)
-    pts = np.full((len(rot), 3), np.nan)
+    frames = np.full((len(rot), 6), np.nan)
     for i in range(len(rot)):
         r = matrix9(rot[i])
         s, a, b = contact(pair.engine, pair, r, *x[i], *u[i], -math.inf, False)
         if np.isfinite(s) and a >= 0:
             out[i] = s
-            pts[i] = frame(pair.engine, pair, r, *x[i], *u[i], s, a, b)[:3]
-    return out, pts
+            frames[i] = frame(pair.engine, pair, r, *x[i], *u[i], s, a, b)
+    return out, frames
 
 
 def test_square_lies_between_the_inscribed_and_circumscribed_rounds():
@@ -205,9 +208,10 @@ def test_square_lies_between_the_inscribed_and_circumscribed_rounds():
     x = 0.6 * x / np.linalg.norm(x, axis=1)[:, None]
     u = -x / 0.6 + 0.3 * rng.normal(size=(k, 3))
     u /= np.linalg.norm(u, axis=1)[:, None]
-    s_in, p_in = _first_contacts(inner, kc.capsule_contact_frame, kc.capsule_contact, rot, x, u)
-    s_sq, p_sq = _first_contacts(sq, km.mesh_contact_frame, km.mesh_contact, rot, x, u)
-    s_out, p_out = _first_contacts(outer, kc.capsule_contact_frame, kc.capsule_contact, rot, x, u)
+    s_in, f_in = _first_contacts(inner, kc.capsule_contact_frame, kc.capsule_contact, rot, x, u)
+    s_sq, f_sq = _first_contacts(sq, km.mesh_contact_frame, km.mesh_contact, rot, x, u)
+    s_out = _first_contacts(outer, kc.capsule_contact_frame, kc.capsule_contact, rot, x, u)[0]
+    p_in, p_sq = f_in[:, :3], f_sq[:, :3]
     nodes = square.body_nodes
     # a mitre's corner moves along its edges by up to (d / sqrt 2) / tan(alpha / 2) from the node
     mitre = d / math.sqrt(2) / math.tan(math.radians(60) / 2) + d
@@ -314,24 +318,15 @@ def test_wire_normals_of_a_round_mesh_fall_as_one_over_n_squared_and_facets_as_o
     x *= (1.2 / np.linalg.norm(x, axis=1))[:, None]
     u = -x / 1.2 + 0.3 * rng.normal(size=(300, 3))
     u /= np.linalg.norm(u, axis=1)[:, None]
-
-    def normals(pair, frame, contact):
-        s = np.full(len(rot), np.inf)
-        n = np.full((len(rot), 3), np.nan)
-        for i in range(len(rot)):
-            r = matrix9(rot[i])
-            s[i], a, b = contact(pair.engine, pair, r, *x[i], *u[i], -math.inf, False)
-            if np.isfinite(s[i]) and a >= 0:
-                n[i] = frame(pair.engine, pair, r, *x[i], *u[i], s[i], a, b)[3:]
-        return s, n
-
-    s_cap, n_cap = normals(capsule_pair(p), kc.capsule_contact_frame, kc.capsule_contact)
+    s_cap, f_cap = _first_contacts(capsule_pair(p), kc.capsule_contact_frame, kc.capsule_contact, rot, x, u)
+    n_cap = f_cap[:, 3:]
     mean = {}
     for n in (12, 24):
         wire = mesh_pair(p, segments=n, normals="wire")
         facets = wire._replace(engine=wire.engine._replace(wire_normals=False))  # the same mesh and trees
         for name, pair in (("wire", wire), ("facets", facets)):
-            s, m = normals(pair, km.mesh_contact_frame, km.mesh_contact)
+            s, f = _first_contacts(pair, km.mesh_contact_frame, km.mesh_contact, rot, x, u)
+            m = f[:, 3:]
             both = np.isfinite(s) & np.isfinite(s_cap)
             both[both] = np.abs(s[both] - s_cap[both]) < 0.5 * d  # the same contact, not another part
             assert both.sum() > 150
