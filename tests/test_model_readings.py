@@ -395,8 +395,8 @@ def test_readings_are_scale_invariant(scale):
 
 
 def test_config_words_are_the_registries_words():
-    from meshstaple.config import ModelSpec
-    from meshstaple.model.tbt import CENTRES, CROSSING, ORIENTATIONS, PLACEMENTS, THROW_LIMITS
+    from meshstaple.config import ModelSpec, SamplingSpec
+    from meshstaple.model.tbt import CENTRES, CROSSING, MESH_NORMALS, ORIENTATIONS, PLACEMENTS, THROW_LIMITS
     from meshstaple._kernels.tbt import WEIGHTINGS
 
     assert ModelSpec.rule("crossing").options == CROSSING
@@ -405,6 +405,7 @@ def test_config_words_are_the_registries_words():
     assert ModelSpec.rule("placement").options == tuple(PLACEMENTS)
     assert ModelSpec.rule("throw_limit").options == THROW_LIMITS
     assert ModelSpec.rule("orientation").options == ORIENTATIONS
+    assert SamplingSpec.rule("mesh_normals").options == MESH_NORMALS
 
 
 def test_euler_orientations_reach_the_excluded_volume():

@@ -699,10 +699,10 @@ def mesh_contact_frame(engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j):
     if i < 0:
         return np.nan, np.nan, np.nan, -ux, -uy, -uz
     f = i // 16
-    piece = i % 16
     if engine.wire_normals and engine.tri_segment[f] >= 0 and engine.tri_segment[j] >= 0:
         return impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, engine.tri_segment[f],
                               engine.tri_segment[j], pair.one.radius)
+    piece = i % 16
     a = _triangle(engine.tree.tris, f)
     b = _posed_triangle(engine.tree.tris, j, r, tx + s * ux, ty + s * uy, tz + s * uz)
     if piece < 3:
