@@ -250,6 +250,55 @@ def _unit_normal(ax, ay, az, bx, by, bz, cx, cy, cz):
     return nx / nl, ny / nl, nz / nl, True
 
 
+@nb.njit(inline="always")
+def _lowest_piece(lo, hi, piece, l, h, k):
+    """Hull of [lo, hi] and piece k's interval [l, h] (skipped when empty), and the piece of its lower end.
+
+    The lower end stays with the earlier piece on a tie. Returns (lo, hi, piece).
+    """
+    if l <= h:
+        if l < lo:
+            lo = l
+            piece = k
+        hi = max(hi, h)
+    return lo, hi, piece
+
+
+@nb.njit(inline="always")
+def _corner(vertex_of_a, vx, vy, vz, fx, fy, fz):
+    """A corner of a vertex-face piece of D = A - B: v - f for a vertex v of A, f - v for a vertex v of B."""
+    if vertex_of_a:
+        return vx - fx, vy - fy, vz - fz
+    return fx - vx, fy - vy, fz - vz
+
+
+@nb.njit(inline="always")
+def _vertex_face_pieces(lo, hi, piece, first, verts, face, vertex_of_a, ux, uy, uz, grow):
+    """Hull of [lo, hi] and the line's crossings of the three pieces of D: each vertex of ``verts`` against ``face``.
+
+    ``verts``, ``face``: 9-tuples of vertex coordinates, ``verts`` of A when
+    ``vertex_of_a`` (pieces a_k - B), else of B (pieces A - b_k); piece
+    numbers ``first`` + k (see :func:`triangle_pair_interval`). A face
+    without a unit normal (zero area) adds nothing. Returns (lo, hi,
+    piece) as :func:`_lowest_piece`.
+    """
+    f0x, f0y, f0z = _vertex(face, 0)
+    f1x, f1y, f1z = _vertex(face, 1)
+    f2x, f2y, f2z = _vertex(face, 2)
+    nx, ny, nz, ok = _unit_normal(f0x, f0y, f0z, f1x, f1y, f1z, f2x, f2y, f2z)
+    if not ok:
+        return lo, hi, piece
+    for k in range(3):
+        vx, vy, vz = _vertex(verts, k)
+        c0x, c0y, c0z = _corner(vertex_of_a, vx, vy, vz, f0x, f0y, f0z)
+        c1x, c1y, c1z = _corner(vertex_of_a, vx, vy, vz, f1x, f1y, f1z)
+        c2x, c2y, c2z = _corner(vertex_of_a, vx, vy, vz, f2x, f2y, f2z)
+        l, h = polygon_interval(ux, uy, uz, c0x, c0y, c0z, c1x, c1y, c1z, c2x, c2y, c2z, c2x, c2y, c2z,
+                                nx, ny, nz, 0.0, grow)
+        lo, hi, piece = _lowest_piece(lo, hi, piece, l, h, first + k)
+    return lo, hi, piece
+
+
 @nb.njit(cache=True)
 def triangle_pair_interval(a, b, ux, uy, uz, grow):
     r"""Interval of s where the triangle b + s u meets the triangle a, and the piece that bounds it below.
@@ -260,39 +309,8 @@ def triangle_pair_interval(a, b, ux, uy, uz, grow):
     ``(piece - 6) // 3`` of a against edge ``(piece - 6) % 3`` of b (edge k
     runs from vertex k to vertex k + 1).
     """
-    lo = np.inf
-    hi = -np.inf
-    piece = -1
-    a0x, a0y, a0z = _vertex(a, 0)
-    a1x, a1y, a1z = _vertex(a, 1)
-    a2x, a2y, a2z = _vertex(a, 2)
-    b0x, b0y, b0z = _vertex(b, 0)
-    b1x, b1y, b1z = _vertex(b, 1)
-    b2x, b2y, b2z = _vertex(b, 2)
-    nbx, nby, nbz, okb = _unit_normal(b0x, b0y, b0z, b1x, b1y, b1z, b2x, b2y, b2z)
-    nax, nay, naz, oka = _unit_normal(a0x, a0y, a0z, a1x, a1y, a1z, a2x, a2y, a2z)
-    for i in range(3):
-        if not okb:
-            break
-        vx, vy, vz = _vertex(a, i)
-        l, h = polygon_interval(ux, uy, uz, vx - b0x, vy - b0y, vz - b0z, vx - b1x, vy - b1y, vz - b1z,
-                                vx - b2x, vy - b2y, vz - b2z, vx - b2x, vy - b2y, vz - b2z, nbx, nby, nbz, 0.0, grow)
-        if l <= h:
-            if l < lo:
-                lo = l
-                piece = i
-            hi = max(hi, h)
-    for j in range(3):
-        if not oka:
-            break
-        wx, wy, wz = _vertex(b, j)
-        l, h = polygon_interval(ux, uy, uz, a0x - wx, a0y - wy, a0z - wz, a1x - wx, a1y - wy, a1z - wz,
-                                a2x - wx, a2y - wy, a2z - wz, a2x - wx, a2y - wy, a2z - wz, nax, nay, naz, 0.0, grow)
-        if l <= h:
-            if l < lo:
-                lo = l
-                piece = 3 + j
-            hi = max(hi, h)
+    lo, hi, piece = _vertex_face_pieces(np.inf, -np.inf, -1, 0, a, b, True, ux, uy, uz, grow)
+    lo, hi, piece = _vertex_face_pieces(lo, hi, piece, 3, b, a, False, ux, uy, uz, grow)
     for i in range(3):
         px, py, pz = _vertex(a, i)
         qx, qy, qz = _vertex(a, (i + 1) % 3)
@@ -309,11 +327,7 @@ def triangle_pair_interval(a, b, ux, uy, uz, grow):
             l, h = polygon_interval(ux, uy, uz, px - vx, py - vy, pz - vz, qx - vx, qy - vy, qz - vz,
                                     qx - wx, qy - wy, qz - wz, px - wx, py - wy, pz - wz, nx / nl, ny / nl, nz / nl,
                                     0.0, grow)
-            if l <= h:
-                if l < lo:
-                    lo = l
-                    piece = 6 + 3 * i + j
-                hi = max(hi, h)
+            lo, hi, piece = _lowest_piece(lo, hi, piece, l, h, 6 + 3 * i + j)
     return lo, hi, piece
 
 
