@@ -24,14 +24,19 @@ from meshstaple._kernels.crossings import branch_meets
 from meshstaple._kernels.overlap import matrix9, pose_point, pose_segment
 
 
-@nb.njit(cache=True)
-def _record(n, limit, seg, tri, tau, out_seg, out_tri, out_tau):
-    """Count a crossing, storing it while fewer than ``limit`` are stored."""
+@nb.njit(inline="always")
+def _tally(n, limit, seg, tri, tau, fs, ft, fa, out_seg, out_tri, out_tau):
+    """Count a crossing (seg, tri, tau) after n others: the first if n is 0, stored while n < ``limit``.
+
+    (fs, ft, fa) is the first crossing so far. Returns (n + 1, fs, ft, fa).
+    """
+    if n == 0:
+        fs, ft, fa = seg, tri, tau
     if n < limit:
         out_seg[n] = seg
         out_tri[n] = tri
         out_tau[n] = tau
-    return n + 1
+    return n + 1, fs, ft, fa
 
 
 @nb.njit(cache=True)
@@ -53,9 +58,7 @@ def _forward(segs2, tris1, r, tx, ty, tz, crossing, radius, out_seg, out_tri, ou
             hit, tau = branch_meets(crossing, p0x, p0y, p0z, p1x, p1y, p1z, c[0, 0], c[0, 1], c[0, 2],
                                     c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2], radius)
             if hit:
-                if n == 0:
-                    fs, ft, fa = j, f, tau
-                n = _record(n, limit, j, f, tau, out_seg, out_tri, out_tau)
+                n, fs, ft, fa = _tally(n, limit, j, f, tau, fs, ft, fa, out_seg, out_tri, out_tau)
                 if limit == 0:
                     return n, fs, ft, fa
     return n, fs, ft, fa
@@ -78,9 +81,7 @@ def _backward(segs1, tris2, r, tx, ty, tz, crossing, radius, out_seg, out_tri, o
             hit, tau = branch_meets(crossing, a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2],
                                     ax, ay, az, bx, by, bz, cx, cy, cz, radius)
             if hit:
-                if n == 0:
-                    fs, ft, fa = i, f, tau
-                n = _record(n, limit, i, f, tau, out_seg, out_tri, out_tau)
+                n, fs, ft, fa = _tally(n, limit, i, f, tau, fs, ft, fa, out_seg, out_tri, out_tau)
                 if limit == 0:
                     return n, fs, ft, fa
     return n, fs, ft, fa
