@@ -35,11 +35,10 @@ from meshstaple._kernels.engines import (
     pair_overlaps,
     pair_work,
 )
-from meshstaple._kernels.geometry import ray_sphere
 from meshstaple._kernels.intervals import coverage_end, keep_interval, pair_interval
 from meshstaple._kernels.nets import pose_engagement
 from meshstaple._kernels.overlap import chains_overlap, pose_point, pose_segment
-from meshstaple._kernels.toi import apart_impact, chain_impact, impact_contact
+from meshstaple._kernels.toi import apart_impact, chain_impact, impact_contact, pair_ball
 
 __all__ = ["recontact", "crossing_escape", "crossing_work", "backbone_engagement"]
 
@@ -49,7 +48,8 @@ def recontact(pair, r, tx, ty, tz, bx, by, bz):
     """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none.
 
     A pair is skipped when the line misses, or enters no earlier than the
-    best so far, the ball that holds its thickened parallelogram (as in
+    best so far, the ball that holds its thickened parallelogram
+    (:func:`~meshstaple._kernels.toi.pair_ball`, as in
     :func:`~meshstaple._kernels.toi.pair_impact`): its interval could not
     change the answer.
     """
@@ -62,9 +62,8 @@ def recontact(pair, r, tx, ty, tz, bx, by, bz):
         q0x, q0y, q0z, q1x, q1y, q1z = pose_segment(r, tx, ty, tz, two[j])
         for i in range(one.shape[0]):
             a = one[i]
-            lo, hi = ray_sphere(bx, by, bz, 0.5 * (a[0, 0] + a[1, 0] - q0x - q1x), 0.5 * (a[0, 1] + a[1, 1] - q0y - q1y),
-                                0.5 * (a[0, 2] + a[1, 2] - q0z - q1z),
-                                pair.one.spheres[i, 3] + pair.two.spheres[j, 3] + pair.rho)
+            lo, hi = pair_ball(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,
+                               bx, by, bz, pair.one.spheres[i, 3], pair.two.spheres[j, 3], pair.rho)
             if lo > hi or max(lo, 0.0) >= best:
                 continue
             lo, hi = pair_interval(a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], q0x, q0y, q0z, q1x, q1y, q1z,

@@ -70,6 +70,19 @@ def impact_setup(segs1, segs2, rho):
     return segment_spheres(segs1), segment_spheres(segs2), pair_thresholds(segs1, segs2, rho)
 
 
+@nb.njit(inline="always")
+def pair_ball(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux, uy, uz, half_a, half_b, rho):
+    r"""Interval of s where s u lies in the ball that holds :math:`P \oplus B_\rho`; ``(inf, -inf)`` if empty.
+
+    :math:`P = A \ominus B`. The ball is about the difference of the
+    midpoints of A and B, of radius ``half_a + half_b + rho``: the early-out
+    of a least entry over segment pairs, since a line that misses it, or
+    enters it no earlier than the best entry so far, cannot change that.
+    """
+    return ray_sphere(ux, uy, uz, 0.5 * (a0x + a1x - b0x - b1x), 0.5 * (a0y + a1y - b0y - b1y),
+                      0.5 * (a0z + a1z - b0z - b1z), half_a + half_b + rho)
+
+
 @nb.njit(cache=True)
 def pair_impact(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z,
                 ux, uy, uz, rho, half_a, half_b, tau2, best):
@@ -78,11 +91,9 @@ def pair_impact(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z,
     A = [a0, a1] fixed, B = [b0, b1] at s = 0, u unit; ``half_a``, ``half_b``
     the half-lengths, ``tau2`` the prism threshold (:func:`pair_thresholds`).
     The entry of :func:`~meshstaple._kernels.intervals.pair_interval`, after
-    an early-out on the ball that holds P: the midpoint difference thickened
-    by both half-lengths and rho.
+    an early-out on :func:`pair_ball`.
     """
-    lo, hi = ray_sphere(ux, uy, uz, 0.5 * (a0x + a1x - b0x - b1x), 0.5 * (a0y + a1y - b0y - b1y),
-                        0.5 * (a0z + a1z - b0z - b1z), half_a + half_b + rho)
+    lo, hi = pair_ball(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux, uy, uz, half_a, half_b, rho)
     if _entry(lo, hi) >= best:
         return np.inf
     lo, hi = pair_interval(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux, uy, uz, rho, tau2)
