@@ -71,6 +71,23 @@ class Budget:
             return self.samples
         return math.inf if self.target_rse is not None else DEFAULT_SAMPLES
 
+    @property
+    def unmet(self) -> bool | None:
+        """``target_met`` of a run that stops before its target: False with a target, None without one."""
+        return False if self.target_rse is not None else None
+
+    def spent(self, t0: float) -> bool:
+        """Whether the time budget is spent since ``t0``, a :func:`time.perf_counter` reading."""
+        return self.time_budget is not None and time.perf_counter() - t0 >= self.time_budget
+
+
+def _tell(progress, observer, state, current: float, t0: float) -> None:
+    """Report a finished chunk or round: ``progress(state.n, current)``, ``observer(state, seconds since t0)``."""
+    if progress is not None:
+        progress(state.n, current)
+    if observer is not None:
+        observer(state, time.perf_counter() - t0)
+
 
 class Accumulator:
     """Running sums of per-sample vectors: means, covariances, counts."""
@@ -148,15 +165,12 @@ def run_chunks(
     while True:
         n = int(min(budget.chunk, budget.cap - acc.n))
         if n <= 0:
-            target_met = False if budget.target_rse is not None else None
+            target_met = budget.unmet
             break
         acc.add(kernel(chunk_key(seed, chunk, stream), n))
         chunk += 1
         current = rse(acc) if rse is not None else math.nan
-        if progress is not None:
-            progress(acc.n, current)
-        if observer is not None:
-            observer(acc, time.perf_counter() - t0)
+        _tell(progress, observer, acc, current, t0)
         if budget.target_rse is not None and chunk >= MIN_CHUNKS_FOR_TARGET:
             if current <= budget.target_rse:
                 stop, target_met = "target_rse", True
@@ -164,9 +178,8 @@ def run_chunks(
             if unreachable is not None and unreachable(acc):
                 stop, target_met = "unreachable", False
                 break
-        if budget.time_budget is not None and time.perf_counter() - t0 >= budget.time_budget:
-            stop = "time_budget"
-            target_met = False if budget.target_rse is not None else None
+        if budget.spent(t0):
+            stop, target_met = "time_budget", budget.unmet
             break
     return acc, RunStats(acc.n, seed, time.perf_counter() - t0, stop, target_met)
 
@@ -303,23 +316,18 @@ def run_scrambles(
             if budget.time_budget is not None and per_row is not None:
                 n = min(n, int((budget.time_budget - (time.perf_counter() - t0)) / per_row))
                 if n < 1:
-                    stop = "time_budget"
-                    target_met = False if budget.target_rse is not None else None
+                    stop, target_met = "time_budget", budget.unmet
                     break
             t_round = time.perf_counter()
             reps.add(evaluate(reps.rows, n))
             per_row = (time.perf_counter() - t_round) / n
             current = reps.rse
-            if progress is not None:
-                progress(reps.n, current)
-            if observer is not None:
-                observer(reps, time.perf_counter() - t0)
+            _tell(progress, observer, reps, current, t0)
             if budget.target_rse is not None and current <= budget.target_rse:
                 stop, target_met = "target_rse", True
                 break
-            if budget.time_budget is not None and time.perf_counter() - t0 >= budget.time_budget:
-                stop = "time_budget"
-                target_met = False if budget.target_rse is not None else None
+            if budget.spent(t0):
+                stop, target_met = "time_budget", budget.unmet
                 break
     finally:
         if pool is not None:
