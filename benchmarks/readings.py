@@ -274,10 +274,19 @@ def _greater(a: Value, b: Value, z: float = Z) -> bool:
     return a.value - b.value > z * math.hypot(a.stderr, b.stderr)
 
 
-def f1(rows) -> Cell:
-    x, v = series(rows["theta"], "particle.angle", "p_e")
+def _peak_within(rows: list[dict], x_key: str, output: str, lo: float, hi: float, spec: str = ".3g",
+                 unit: str = "°") -> Cell:
+    """The :func:`peak` of ``output`` against ``x_key``, passing where it lies in [lo, hi].
+
+    The table shows it with the format ``spec`` of :class:`Value`, then ``unit``.
+    """
+    x, v = series(rows, x_key, output)
     p = peak(x, v)
-    return Cell(f"{p:.3g}°", 60 <= p.value <= 90, {"peak": p.value, "peak_err": p.stderr})
+    return Cell(f"{p:{spec}}{unit}", lo <= p.value <= hi, {"peak": p.value, "peak_err": p.stderr})
+
+
+def f1(rows) -> Cell:
+    return _peak_within(rows["theta"], "particle.angle", "p_e", 60, 90)
 
 
 def f2(rows) -> Cell:
@@ -291,21 +300,15 @@ def f2(rows) -> Cell:
 
 
 def f3(rows) -> Cell:
-    x, v = series(rows["theta"], "particle.angle", "p_t")
-    p = peak(x, v)
-    return Cell(f"{p:.3g}°", 40 <= p.value <= 60, {"peak": p.value, "peak_err": p.stderr})
+    return _peak_within(rows["theta"], "particle.angle", "p_t", 40, 60)
 
 
 def f4(rows) -> Cell:
-    x, v = series(rows["theta"], "particle.angle", "phi_t")
-    p = peak(x, v)
-    return Cell(f"{p:.3g}°", 35 <= p.value <= 55, {"peak": p.value, "peak_err": p.stderr})
+    return _peak_within(rows["theta"], "particle.angle", "phi_t", 35, 55)
 
 
 def f5(rows) -> Cell:
-    x, v = series(rows["leg"], "particle.leg", "phi_t")
-    p = peak(x, v)
-    return Cell(f"{p:.2f}", 0.3 <= p.value <= 0.5, {"peak": p.value, "peak_err": p.stderr})
+    return _peak_within(rows["leg"], "particle.leg", "phi_t", 0.3, 0.5, spec=".2f", unit="")
 
 
 def f6(rows) -> Cell:
