@@ -50,7 +50,7 @@ compiled = []
 for name in ("tbt", "traps", "bounces", "toi", "nets", "crossings"):
     mod = importlib.import_module("meshstaple._kernels." + name)
     for attr, obj in vars(mod).items():
-        if isinstance(obj, CPUDispatcher) and obj.signatures:
+        if isinstance(obj, CPUDispatcher) and obj.signatures and obj.py_func.__module__ == mod.__name__:
             compiled.append(name + "." + attr)
 print(json.dumps({"code": code, "stderr": err.getvalue(), "compiles": len(compiles), "tbt_compiled": compiled}))
 """
