@@ -57,7 +57,8 @@ def test_maximum_on_the_edge_is_flagged():
     truth = 10.0 - 0.05 * X - Y
     opt = surface_optimum(X, Y, truth, np.full_like(truth, 0.01), bootstrap=5)
     assert not opt.interior
-    assert opt.x == pytest.approx(20.0, abs=1.0) and opt.y == pytest.approx(0.03, abs=0.05)
+    # the plane's maximum is the grid's corner (20, 0.03): within half a grid step (2 and 0.03)
+    assert opt.x == pytest.approx(20.0, abs=1.0) and opt.y == pytest.approx(0.03, abs=0.015)
     assert "on the edge" in opt.describe()
 
 
