@@ -39,7 +39,8 @@ from meshstaple.errors import InputError, shown
 
 __all__ = [
     "Rule", "Real", "Length", "Angle", "Fraction", "Count", "Choice", "Choices", "Maybe", "Text", "FilePath",
-    "Section", "key", "unknown_key", "check_ratios", "LENGTH_RANGE", "RATIO", "MAX_SEED", "MAX_SEGMENTS", "SEGMENTS",
+    "Section", "key", "unknown_key", "check_ratios", "only",
+    "LENGTH_RANGE", "RATIO", "MAX_SEED", "MAX_SEGMENTS", "SEGMENTS",
 ]
 
 LENGTH_RANGE = (1e-30, 1e30)
@@ -304,15 +305,38 @@ def unknown_key(section: str, name: Any, known) -> InputError:
     return InputError(f"{section}.{name if isinstance(name, str) else shown(name)}", f"unknown key{extra}")
 
 
+def only(where: str, **run: tuple) -> tuple[str, dict]:
+    """Where a key acts: ``where`` in words (``"by the plain estimator"``) and the run properties it needs.
+
+    ``run`` maps a property of the run (``estimator``, ``engine``,
+    ``orientation``, ``section``) to the values under which the key is read;
+    see :meth:`Section.unused`.
+    """
+    return where, run
+
+
+def _this_run(prop: str, value: Any) -> str:
+    """What the run has instead, for the note of a key that does not apply."""
+    if prop == "engine":
+        return f"this run uses the {value} engine"
+    if prop == "section":
+        return f"this design is {value}"
+    return f"this run uses {value}"
+
+
 class Section:
     """Base of the frozen dataclasses that declare a config section.
 
     Every field is declared with :func:`key`; making an instance checks and
     normalises every value with its field's rule, in declaration order, and
     names the first bad one as ``<SECTION>.<field>``.
+
+    ``APPLIES`` is the table of the keys that act only in some runs (key
+    name -> :func:`only`); :meth:`unused` names those a run sets in vain.
     """
 
     SECTION: ClassVar[str] = ""
+    APPLIES: ClassVar[dict] = {}
 
     def __post_init__(self):
         for name, f in self.declared().items():
@@ -346,6 +370,24 @@ class Section:
     def values(self) -> dict:
         """Key -> value of every key (values are immutable: numbers, words, tuples)."""
         return {name: getattr(self, name) for name in self.declared()}
+
+    def unused(self, run: dict) -> list[str]:
+        """One note per key of ``APPLIES`` set away from its default that the run does not read.
+
+        ``run`` gives the run's properties (``{"estimator": "rqmc", "engine":
+        "capsule", ...}``, after ``auto`` is resolved). A key counts as set when
+        its value differs from its default: the only thing a config built in
+        Python, or rebuilt from a sweep's design, still knows. A note reads
+        ``model.sampling_radius: used only by the plain estimator; this run uses rqmc``.
+        """
+        notes = []
+        for name, (where, needs) in self.APPLIES.items():
+            if getattr(self, name) == self.default(name):
+                continue
+            missed = [(prop, run[prop]) for prop, values in needs.items() if run[prop] not in values]
+            if missed:
+                notes.append(f"{self.SECTION}.{name}: used only {where}; {_this_run(*missed[0])}")
+        return notes
 
     @classmethod
     def check(cls, name: str, value: Any, key: str | None = None) -> Any:

@@ -252,3 +252,35 @@ def test_model_rule_words_are_the_rule_registries_words():
 
     assert ModelSpec.rule("trap").options == tuple(TRAP)
     assert ModelSpec.rule("bounce").options == tuple(BOUNCE)
+
+
+RUN = {"estimator": "rqmc", "engine": "capsule", "orientation": "isotropic", "section": "round"}
+
+
+def test_keys_that_act_only_in_some_runs_are_declared_once_and_named_in_notes():
+    """Every APPLIES entry names a declared key; a key at its default gives no note, one set away from it does."""
+    for spec in (ModelSpec, SamplingSpec):
+        assert set(spec.APPLIES) <= set(spec.keys())
+        for where, needs in spec.APPLIES.values():
+            assert where.startswith(("by ", "with ")) and set(needs) <= set(RUN)
+    assert parse_config({}).model.unused(RUN) == [] and parse_config({}).sampling.unused(RUN) == []
+    cfg = parse_config({"model": {"sampling_radius": 3, "pancake_rule": "minimum"},
+                        "sampling": {"chunk": 99, "scrambles": 32, "segments": 9, "mesh_normals": "facets"}})
+    assert cfg.model.unused(RUN) == [
+        "model.pancake_rule: used only with orientation pancake; this run uses isotropic",
+        "model.sampling_radius: used only by the plain estimator; this run uses rqmc"]
+    assert cfg.sampling.unused(RUN) == [
+        "sampling.segments: used only by the mesh engine; this run uses the capsule engine",
+        "sampling.mesh_normals: used only by the mesh engine on a round design; this run uses the capsule engine",
+        "sampling.chunk: used only by the plain and union estimators; this run uses rqmc"]
+    plain_mesh = {**RUN, "estimator": "plain", "engine": "mesh", "orientation": "pancake", "section": "not round"}
+    assert cfg.model.unused(plain_mesh) == []
+    assert cfg.sampling.unused(plain_mesh) == [
+        "sampling.scrambles: used only by the rqmc estimator; this run uses plain",
+        "sampling.mesh_normals: used only by the mesh engine on a round design; this design is not round"]
+
+
+def test_the_applicability_table_leaves_the_hash_alone():
+    """APPLIES is a class attribute, not a key: the design, its dict and its hash hold the same keys as before."""
+    assert "APPLIES" not in ModelSpec.keys() and "APPLIES" not in SamplingSpec.keys()
+    assert "APPLIES" not in parse_config({}).to_dict()["sampling"]

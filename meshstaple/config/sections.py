@@ -6,14 +6,21 @@ lines. Adding a model option is adding one line to :class:`ModelSpec`.
 
 Keys marked ``stream=True`` change the random numbers a run draws without
 changing the model (see docs/config.md, "Random streams").
+
+``APPLIES``, beside each section's keys, is the one table of the keys that
+act only under some estimators, engines or orientations: a run that sets
+one in vain says so in a note (:meth:`~meshstaple.schema.Section.unused`,
+docs/config.md, "Keys that act only in some runs").
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from meshstaple.model.outputs import MODEL_OUTPUTS, OUTPUTS
-from meshstaple.schema import MAX_SEED, SEGMENTS, Angle, Choice, Choices, Count, Length, Maybe, PowerOfTwo, Real, Section, key
+from meshstaple.schema import (MAX_SEED, SEGMENTS, Angle, Choice, Choices, Count, Length, Maybe, PowerOfTwo, Real,
+                               Section, key, only)
 
 __all__ = ["ModelSpec", "SamplingSpec", "MAX_SAMPLES", "MAX_CHUNK", "MAX_DIRECTIONS"]
 
@@ -54,6 +61,11 @@ class ModelSpec(Section):
     bounce_cone: float = key(45.0, Angle(), "half-angle of the reflection and normal cones")
     trap: str = key("sector", Choice(("blocked", "corner", "wedged", "sector")), "Omega_t, the trap rule (Eq. 7)")
 
+    APPLIES: ClassVar[dict] = {
+        "pancake_rule": only("with orientation pancake", orientation=("pancake",)),
+        "sampling_radius": only("by the plain estimator", estimator=("plain",)),
+    }
+
 
 @dataclass(frozen=True)
 class SamplingSpec(Section):
@@ -85,3 +97,11 @@ class SamplingSpec(Section):
                      stream=True)
     tbt_chunk: int = key(4096, Count(1, MAX_CHUNK, "samples held in memory at once"),
                          "throw-bounce-tangle placements per chunk", stream=True)
+
+    APPLIES: ClassVar[dict] = {
+        "scrambles": only("by the rqmc estimator", estimator=("rqmc",)),
+        "rotation_points": only("by the rqmc estimator", estimator=("rqmc",)),
+        "segments": only("by the mesh engine", engine=("mesh",)),
+        "mesh_normals": only("by the mesh engine on a round design", engine=("mesh",), section=("round",)),
+        "chunk": only("by the plain and union estimators", estimator=("plain", "union")),
+    }
