@@ -1,5 +1,6 @@
 """Bad input: one clear line on stderr naming the key, exit code 2, no traceback."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -99,3 +100,15 @@ def test_tbt_readings_the_mesh_engine_refuses_fail_up_front(capsys):
     code, err = run_cli(["run", square, "--set", "model.outputs=[p_t]", "--set", "model.crossing=surface",
                          "--set", "model.trap=corner"], capsys)
     assert code == 2 and err.startswith("meshstaple: error: model.trap:") and "centreline" in err
+
+
+def test_a_key_the_run_does_not_read_is_a_note_in_the_table_and_the_json(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    argv = ["run", str(STANDARD), "--set", "model.outputs=[v_ex]", "--set", "sampling.samples=512",
+            "--set", "model.sampling_radius=0.1", "--json", str(out)]
+    assert main(argv) == 0
+    note = "model.sampling_radius: used only by the plain estimator; this run uses rqmc"
+    assert f"note: {note}" in capsys.readouterr().out
+    result = json.loads(out.read_text())
+    assert note in result["notes"] and result["extra"]["sampling_radius"] is None
+

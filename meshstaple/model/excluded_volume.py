@@ -84,8 +84,9 @@ class ExcludedVolumeResult:
         ``plain``, ``union`` or ``rqmc``.
     backend : str
         ``capsule`` or ``mesh``.
-    sampling_radius : float
-        Radius of the placement ball of the plain estimator [length].
+    sampling_radius : float or None
+        Radius of the placement ball of the plain estimator [length]; None
+        for ``union`` and ``rqmc``, which place no ball.
     scrambles : int or None
         R, for ``rqmc``.
     rotation_points : int or None
@@ -96,7 +97,7 @@ class ExcludedVolumeResult:
     stats: RunStats
     estimator: str
     backend: str
-    sampling_radius: float
+    sampling_radius: float | None
     scrambles: int | None = None
     rotation_points: int | None = None
 
@@ -242,7 +243,7 @@ class ExcludedVolume:
         s2 = p2.body_segments
         rho = 0.5 * (p1.cross_section.a + p2.cross_section.a)
         if estimator == "rqmc":
-            return self._run_rqmc(s1, s2, rho, mode, bases, seed, budget, progress, observer, backend, radius)
+            return self._run_rqmc(s1, s2, rho, mode, bases, seed, budget, progress, observer, backend)
         if estimator == "union":
             mean_total = _known_total(s1, s2, rho, mode, bases)
 
@@ -279,9 +280,10 @@ class ExcludedVolume:
 
         watch = (lambda acc, t: observer(estimate(acc), t)) if observer is not None else None
         acc, stats = run_chunks(kernel, 1, seed, budget, rse=rse, stream=STREAM, progress=progress, observer=watch)
-        return ExcludedVolumeResult(estimate(acc), stats, estimator, backend, float(radius))
+        return ExcludedVolumeResult(estimate(acc), stats, estimator, backend,
+                                    float(radius) if estimator == "plain" else None)
 
-    def _run_rqmc(self, s1, s2, rho, mode, bases, seed, budget, progress, observer, backend, radius):
+    def _run_rqmc(self, s1, s2, rho, mode, bases, seed, budget, progress, observer, backend):
         """The ``rqmc`` estimator: R scrambles of the union kernel at P points per rotation."""
         mean_total = _known_total(s1, s2, rho, mode, bases)
         net = _rotation_net(self.rotation_points)
@@ -296,7 +298,7 @@ class ExcludedVolume:
         reps, stats = run_scrambles(kernel, kq.DIMS, seed, budget, scrambles=self.scrambles,
                                     samples_per_row=self.rotation_points, stream=STREAM, progress=progress,
                                     observer=watch)
-        return ExcludedVolumeResult(estimate(reps), stats, "rqmc", backend, float(radius), self.scrambles,
+        return ExcludedVolumeResult(estimate(reps), stats, "rqmc", backend, None, self.scrambles,
                                     self.rotation_points)
 
 

@@ -108,6 +108,25 @@ def _stop_note(stage: str, stats, sampling) -> list[str]:
             "(raise sampling.samples to go further)"]
 
 
+def _unused_notes(config: Config, vex, particle: Particle) -> list[str]:
+    """Notes on keys the run sets but does not read, after ``auto`` has chosen the estimator and engine.
+
+    The keys and where they act are declared once, in the ``APPLIES`` tables
+    of :mod:`meshstaple.config.sections`; and the rqmc estimator draws at least
+    one rotation per scramble, R x P points, whatever ``sampling.samples`` asks.
+    """
+    run = {"estimator": vex.estimator, "engine": vex.backend, "orientation": config.model.orientation,
+           "section": "round" if particle.is_round else "not round"}
+    notes = config.model.unused(run) + config.sampling.unused(run)
+    sampling = config.sampling
+    floor = sampling.scrambles * sampling.rotation_points
+    if vex.estimator == "rqmc" and sampling.samples < floor:
+        notes.append(f"sampling.samples: {sampling.samples} is below the rqmc estimator's smallest run, one "
+                     f"rotation per scramble (R x P = {sampling.scrambles} x {sampling.rotation_points} = {floor}, "
+                     f"sampling.scrambles x sampling.rotation_points); V_ex drew {vex.stats.samples} samples")
+    return notes
+
+
 def expected_samples(samples: int, rse: float, budget: Budget) -> int | None:
     """The samples a stage is expected to draw, for its ETA: the cap, or fewer where a target will stop it.
 
@@ -187,6 +206,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
     extra = {"v_ex_estimator": vex.estimator, "sampling_radius": vex.sampling_radius}
     samples = vex.stats.samples
     notes += _stop_note("v_ex", vex.stats, sampling)
+    notes += _unused_notes(config, vex, particle)
     accepted = placements = None
     if stages["throw"]:
         from meshstaple.model.tbt import DIRECTOR_DRAWS, ThrowBounceTangle
