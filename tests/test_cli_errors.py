@@ -112,3 +112,8 @@ def test_a_key_the_run_does_not_read_is_a_note_in_the_table_and_the_json(tmp_pat
     result = json.loads(out.read_text())
     assert note in result["notes"] and result["extra"]["sampling_radius"] is None
 
+
+def test_convergence_segments_without_the_mesh_backend_is_refused(capsys):
+    code, err = run_cli(["convergence", str(STANDARD), "--segments", "8"], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith("meshstaple: error: --segments: used only by the mesh backend; --backends is capsule")

@@ -6,17 +6,23 @@ import json
 from pathlib import Path
 
 from meshstaple.cli.common import with_config
+from meshstaple.errors import InputError
 from meshstaple.schema import SEGMENTS
 
 __all__ = ["register"]
+
+DEFAULT_SEGMENTS = (16, 32, 64)
 
 
 def convergence(args) -> int:
     from meshstaple.config import load_config
     from meshstaple.model.convergence import convergence_report
 
+    if args.segments is not None and "mesh" not in args.backends:
+        raise InputError("--segments", f"used only by the mesh backend; --backends is {' '.join(args.backends)} "
+                                       "(add --backends mesh, or leave --segments out)")
     cfg = load_config(args.config, args.set)
-    segments = [SEGMENTS("--segments", s) for s in args.segments]
+    segments = [SEGMENTS("--segments", s) for s in args.segments or DEFAULT_SEGMENTS]
     report = convergence_report(cfg, estimators=args.estimators, backends=args.backends, segments=segments,
                                 budget=args.budget)
     print(report.table())
@@ -37,6 +43,7 @@ def register(sub) -> None:
     p.add_argument("--estimators", nargs="+", default=["rqmc", "union", "plain"],
                    choices=["rqmc", "union", "plain"])
     p.add_argument("--backends", nargs="+", default=["capsule"], choices=["capsule", "mesh"])
-    p.add_argument("--segments", nargs="+", type=int, default=[16, 32, 64], help="mesh resolutions for the mesh backend")
+    p.add_argument("--segments", nargs="+", type=int, default=None,
+                   help="mesh resolutions for the mesh backend (default 16 32 64; only with --backends mesh)")
     p.add_argument("--budget", type=float, default=20.0, help="seconds per estimator/backend curve")
     p.set_defaults(func=convergence)
