@@ -37,7 +37,8 @@ def _declared_sections():
 
 
 def reference() -> str:
-    """Markdown tables: every declared key of every section, the keys of each kind, the stream keys."""
+    """Markdown tables: every declared key of every section, the keys of each kind, the keys that act only
+    in some runs, the stream keys."""
     lines = []
     for name, doc, declaration in _declared_sections():
         lines += [f"### `{name}`: {doc}", "", "| key | default | values | meaning |", "|---|---|---|---|"]
@@ -53,8 +54,16 @@ def reference() -> str:
         required = ", ".join(f"`{k}`" for k in kind.required) or "-"
         lines.append(f"| `{kind.name}` | {keys} | {required} |")
     lines.append("")
-    stream = [f"`{name}.{f.name}`" for name, _, declaration in _declared_sections()
-              for f in fields(declaration) if f.metadata.get("stream")]
+    applies = {f"{name}.{k}": where for name, _, declaration in _declared_sections()
+               for k, (where, _) in getattr(declaration, "APPLIES", {}).items()}
+    lines += ["### Keys that act only in some runs", "",
+              "Set away from its default in a run that does not read it, each of these gives the run a note "
+              "that names the key and why:", ""]
+    lines += [f"- `{k}`: read only {where}" for k, where in applies.items()]
+    lines.append("")
+    stream = [f"`{key}`" + (f" (read only {applies[key]})" if key in applies else "")
+              for key in (f"{name}.{f.name}" for name, _, declaration in _declared_sections()
+                          for f in fields(declaration) if f.metadata.get("stream"))]
     lines += [f"Keys that change the random stream: {', '.join(stream)}.", ""]
     return "\n".join(lines)
 
