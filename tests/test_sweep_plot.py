@@ -86,3 +86,37 @@ def test_a_single_design_makes_no_figure(tmp_path, capsys):
 def test_plot_of_missing_store_exits_2(tmp_path, capsys):
     assert main(["plot", str(tmp_path / "none.sqlite"), "-o", str(tmp_path)]) == 2
     assert "no such store" in capsys.readouterr().err
+
+
+
+@pytest.mark.parametrize("key, values, words", [
+    ("particle.cross_section", ["round", "square", {"rectangle": [0.03, 0.05]}],
+     ['["rectangle", [0.03, 0.05]]', "round", "square"]),
+    ("model.bounce", ["hemisphere", "normal_cone", "reflection_cone"], ["hemisphere", "normal_cone", "reflection_cone"]),
+])
+def test_a_non_numeric_axis_is_drawn_as_categories(tmp_path, capsys, monkeypatch, key, values, words):
+    from matplotlib.figure import Figure
+
+    from meshstaple.plots.paper import categories
+
+    path = fake_store(tmp_path / "words.sqlite", {key: values, "particle.angle": [60, 90]}, outputs=["v_ex", "phi"])
+    data = load(path)
+    assert (data.family, data.x_key, data.series) == ("generic", key, ["particle.angle"])
+    assert categories(data.rows, key) == words and categories(data.rows, "particle.angle") is None
+    drawn, save = [], Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: (drawn.append(fig), save(fig, *a, **k))[1])
+    assert main(["plot", str(path), "-o", str(tmp_path / "figs")]) == 0
+    figure = tmp_path / "figs" / f"sweep_{key.split('.')[-1]}.png"
+    assert capsys.readouterr().out.strip() == f"wrote {figure}"
+    assert figure.read_bytes()[:8] == PNG and figure.stat().st_size > 10000
+    (fig,) = drawn
+    for ax in fig.axes:
+        # the words label the positions 0..n-1; each series (theta) has a point and an error bar at each
+        assert [t.get_text() for t in ax.get_xticklabels()] == words and list(ax.get_xticks()) == [0, 1, 2]
+        assert len(ax.containers) == 2
+        for bars in ax.containers:
+            points = bars.lines[0]
+            assert points.get_linestyle() == "None"
+            assert [round(x) for x in points.get_xdata()] == [0, 1, 2]
+            assert all(math.isfinite(y) for y in points.get_ydata())
+            assert len(bars.lines[2][0].get_segments()) == 3

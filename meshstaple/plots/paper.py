@@ -17,6 +17,9 @@ varying                                figures
 ``particle.angle`` and ``particle.leg``  fig13 (heat map of phi_t with its
                                        optimum, :mod:`meshstaple.analysis.optimum`)
 anything else                          every output against the parameter
+                                       (a non-numeric one, such as
+                                       ``particle.cross_section``, as
+                                       categories)
 =====================================  =================================
 
 Other varying parameters with a few values (the theta of Fig. 11) become
@@ -40,10 +43,14 @@ from meshstaple.model.outputs import REGISTRY
 from meshstaple.particle.kinds import KINDS
 from meshstaple.sweep.store import Store, unique_designs, varying
 
-__all__ = ["plot_stores", "classify", "StoreData", "heat_map", "line_figure"]
+__all__ = ["plot_stores", "classify", "categories", "StoreData", "heat_map", "line_figure"]
 
 MAX_SERIES = 8
 MAP_MIN_VALUES = 8
+# Sideways step between the series of a categorical axis, in category widths.
+CATEGORY_DODGE = 0.08
+# Tilt [°] of category tick labels longer than ten characters.
+CATEGORY_TILT = 15
 
 LABELS = {name: o.label for name, o in REGISTRY.items()}
 AXES = {
@@ -128,6 +135,19 @@ def _column(rows, name) -> np.ndarray:
     return np.array([math.nan if r.get(name) is None else r[name] for r in rows], dtype=np.float64)
 
 
+def _word(value) -> str:
+    return "none" if value is None else str(value)
+
+
+def categories(rows, key) -> list[str] | None:
+    """The values of a non-numeric axis (``particle.cross_section``, ``model.bounce``), sorted, as words;
+    None for a numeric axis (every value a number or missing)."""
+    values = [r.get(key) for r in rows]
+    if all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values):
+        return None
+    return sorted({_word(v) for v in values})
+
+
 def _x(rows, key) -> np.ndarray:
     x = _column(rows, key)
     ref = AXES.get(key, (None, None))[1]
@@ -184,23 +204,39 @@ def _new_figure(panels: int, ncols: int | None = None) -> tuple[Figure, list]:
     return fig, axes
 
 
-def _errorbars(ax, rows, x_key, output, label="", **style):
-    x = _x(rows, x_key)
+def _errorbars(ax, rows, x_key, output, label="", words=None, shift=0.0, **style):
+    """An output against ``x_key``, or, given the axis's ``words``, at their positions 0..n-1 (shifted
+    by ``shift``) as points, unjoined."""
+    if words is None:
+        x = _x(rows, x_key)
+    else:
+        x = np.array([words.index(_word(r.get(x_key))) for r in rows], dtype=np.float64) + shift
+        style.setdefault("ls", "none")
     v, s = _y(rows, output)
     order = np.argsort(x)
     ax.errorbar(x[order], v[order], yerr=s[order], marker="o", ms=3, lw=1, capsize=2, label=label or None, **style)
 
 
 def line_figure(data: StoreData, title: str, outputs: list[str], path: Path, reference: StoreData | None = None):
-    """One panel per output against the swept parameter, a line per series."""
+    """One panel per output against the swept parameter, a line per series.
+
+    A non-numeric parameter (:func:`categories`) is drawn as categories: its
+    words as tick labels at 0..n-1, each series' points with error bars,
+    side by side.
+    """
     outputs = [o for o in outputs if o in data.outputs]
     if not outputs:
         return None
     fig, axes = _new_figure(len(outputs))
     groups = _groups(data.rows, data.series)
+    words = categories(data.rows, data.x_key)
     for ax, output, letter in zip(axes, outputs, "abcdefghij"):
-        for label, rows in groups:
-            _errorbars(ax, rows, data.x_key, output, label)
+        for k, (label, rows) in enumerate(groups):
+            shift = CATEGORY_DODGE * (k - (len(groups) - 1) / 2) if words else 0.0
+            _errorbars(ax, rows, data.x_key, output, label, words=words, shift=shift)
+        if words:
+            ax.set_xticks(range(len(words)), words, rotation=CATEGORY_TILT if max(map(len, words)) > 10 else 0)
+            ax.set_xlim(-0.5, len(words) - 0.5)
         ax.set_xlabel(AXES.get(data.x_key, (data.x_key,))[0])
         ax.set_ylabel(LABELS.get(output, output))
         ax.set_title(f"({letter})", loc="left", fontsize=9)
