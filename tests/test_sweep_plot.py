@@ -79,8 +79,9 @@ def test_only_the_figures_the_outputs_allow(stores, tmp_path, capsys):
 def test_a_single_design_makes_no_figure(tmp_path, capsys):
     path = fake_store(tmp_path / "one.sqlite", {"particle.angle": [60]})
     assert classify(load(path).rows) == ("generic", None, [])
-    assert main(["plot", str(path), "-o", str(tmp_path / "figs")]) == 1
-    assert "no paper figure" in capsys.readouterr().err
+    assert main(["plot", str(path), "-o", str(tmp_path / "figs")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"meshstaple: error: {path}: no paper figure matches these stores") and err.count("\n") == 1
 
 
 def test_plot_of_missing_store_exits_2(tmp_path, capsys):

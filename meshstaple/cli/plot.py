@@ -3,9 +3,8 @@ optimization's figures from an Optuna store (:mod:`meshstaple.plots.optimize`)."
 
 from __future__ import annotations
 
-import sys
-
 from meshstaple.cli.common import output_folder
+from meshstaple.errors import InputError
 
 __all__ = ["register"]
 
@@ -21,11 +20,11 @@ def plot(args) -> int:
     for store in studies:
         with store_errors(store):
             written += plot_store(store, args.output)
+    if not written:
+        raise InputError(" ".join(map(str, args.stores)), "no paper figure matches these stores: a figure needs a "
+                         "particle or model key that takes two or more values, and an output to draw")
     for path in written:
         print(f"wrote {path}")
-    if not written:
-        print("no paper figure matches these stores", file=sys.stderr)
-        return 1
     return 0
 
 
