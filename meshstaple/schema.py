@@ -40,7 +40,7 @@ from meshstaple.errors import InputError, shown
 __all__ = [
     "Rule", "Real", "Length", "Angle", "Fraction", "Count", "Choice", "Choices", "Maybe", "Text", "FilePath",
     "Section", "key", "unknown_key", "check_ratios", "only",
-    "LENGTH_RANGE", "RATIO", "MAX_SEED", "MAX_SEGMENTS", "SEGMENTS",
+    "LENGTH_RANGE", "RATIO", "MAX_SEED", "MAX_SEGMENTS", "SEGMENTS", "TIME_BUDGET",
 ]
 
 LENGTH_RANGE = (1e-30, 1e30)
@@ -288,6 +288,9 @@ class FilePath(Text):
 
 #: Circular segments of round meshes: ``sampling.segments``, ``export --segments``, ``build_mesh``.
 SEGMENTS = Count(3, MAX_SEGMENTS, "finer than any engine or print needs")
+
+#: Wall seconds a run may take: ``sampling.time_budget``, ``optimize.time_budget``, ``convergence --budget``.
+TIME_BUDGET = Real(0.0, 1e9, open_lo=True, unit="s")
 
 
 def key(default: Any, rule: Rule, doc: str, **meta: Any):

@@ -3,6 +3,8 @@ the exact capsule geometry."""
 
 import json
 
+import pytest
+
 from meshstaple.cli import main
 from meshstaple.config import load_config
 from meshstaple.model.convergence import convergence_report
@@ -40,3 +42,19 @@ def test_exact_value_is_used_for_rods(tmp_path):
     assert report.exact is not None
     # the union estimator is exact for one segment pair
     assert abs(report.curves[0].values[-1] - report.exact) <= 1e-12 * report.exact
+
+
+@pytest.mark.parametrize("budget, rule", [("inf", "must be finite, got inf"), ("nan", "must be finite, got nan"),
+                                          ("0", "must be in (0, 1e+09], got 0.0"),
+                                          ("-2", "must be in (0, 1e+09], got -2.0")])
+def test_a_budget_that_is_not_a_finite_positive_time_is_refused_like_sampling_time_budget(tmp_path, capsys, budget,
+                                                                                           rule):
+    code = main(["convergence", str(STANDARD), "--budget", budget])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == ""
+    assert captured.err == f"meshstaple: error: --budget: {rule}\n"
+    # the rule is sampling.time_budget's: the same words for the same value
+    cfg = tmp_path / "budget.yaml"
+    cfg.write_text(f"sampling:\n  time_budget: {float(budget)}\n".replace("nan", ".nan").replace("inf", ".inf"))
+    assert main(["run", str(cfg)]) == 2
+    assert capsys.readouterr().err == f"meshstaple: error: sampling.time_budget: {rule}\n"

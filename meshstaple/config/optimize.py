@@ -43,7 +43,7 @@ from meshstaple.errors import InputError, shown
 from meshstaple.model.outputs import MODEL_OUTPUTS
 from meshstaple.particle.kinds import kind_of
 from meshstaple.particle.spec import ParticleSpec
-from meshstaple.schema import Choice, Count, Maybe, Real, suggestion, unknown_key
+from meshstaple.schema import TIME_BUDGET, Choice, Count, Maybe, Real, suggestion, unknown_key
 
 __all__ = ["Dimension", "RefineSpec", "OptimizeSpec", "read_optimize", "SAMPLERS", "DIRECTIONS"]
 
@@ -319,7 +319,7 @@ def read_optimize(raw: Any, sections: dict) -> OptimizeSpec | None:
     if "trials" in raw:
         out["trials"] = _whole("optimize.trials", raw["trials"], 1, MAX_TRIALS)
     if raw.get("time_budget") is not None:
-        out["time_budget"] = Real(0.0, 1e9, open_lo=True, unit="s")("optimize.time_budget", raw["time_budget"])
+        out["time_budget"] = TIME_BUDGET("optimize.time_budget", raw["time_budget"])
     out["sampler"] = Choice(SAMPLERS)("optimize.sampler", raw.get("sampler", "tpe"))
     if "batch" in raw:
         out["batch"] = _whole("optimize.batch", raw["batch"], 1, MAX_BATCH)

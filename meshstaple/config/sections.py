@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from meshstaple.model.outputs import MODEL_OUTPUTS, OUTPUTS
-from meshstaple.schema import (MAX_SEED, SEGMENTS, Angle, Choice, Choices, Count, Length, Maybe, PowerOfTwo, Real,
-                               Section, key, only)
+from meshstaple.schema import (MAX_SEED, SEGMENTS, TIME_BUDGET, Angle, Choice, Choices, Count, Length, Maybe,
+                               PowerOfTwo, Real, Section, key, only)
 
 __all__ = ["ModelSpec", "SamplingSpec", "MAX_SAMPLES", "MAX_CHUNK", "MAX_DIRECTIONS"]
 
@@ -86,7 +86,7 @@ class SamplingSpec(Section):
     rotation_points: int = key(16, PowerOfTwo(1, 1024), "P, rqmc points per rotation", stream=True)
     target_rse: float | None = key(None, Maybe(Real(1e-9, 1.0)),
                                    "stop once every estimate has this relative standard error")
-    time_budget: float | None = key(None, Maybe(Real(0.0, 1e9, open_lo=True, unit="s")),
+    time_budget: float | None = key(None, Maybe(TIME_BUDGET),
                                     "stop after this many seconds")
     directions: int = key(1, Count(1, MAX_DIRECTIONS, "throw directions per placement"),
                           "K throw directions per placement (1: one uniform direction)")

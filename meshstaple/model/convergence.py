@@ -20,6 +20,7 @@ from meshstaple.model.excluded_volume import ExcludedVolume
 from meshstaple.model.montecarlo import Budget
 from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.particle import Particle
+from meshstaple.schema import TIME_BUDGET
 
 if TYPE_CHECKING:
     from meshstaple.config import Config
@@ -130,10 +131,9 @@ def convergence_report(
     segments : list of int
         Mesh resolutions (mesh backend only).
     budget : float
-        Seconds per curve [s].
+        Seconds per curve [s], in (0, 1e9] (the rule of ``sampling.time_budget``).
     """
-    if not (budget > 0):
-        raise InputError("--budget", f"must be a positive number of seconds, got {budget}")
+    budget = TIME_BUDGET("--budget", budget)
     particle = build_particle(config.particle, config.base_dir)
     model, sampling = config.model, config.sampling
     combos = []
