@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from meshstaple.cli import main
+from meshstaple.plots.formats import image_formats
 
 STANDARD = Path(__file__).resolve().parents[1] / "configs" / "standard_staple.yaml"
 
@@ -117,3 +118,44 @@ def test_convergence_segments_without_the_mesh_backend_is_refused(capsys):
     code, err = run_cli(["convergence", str(STANDARD), "--segments", "8"], capsys)
     assert code == 2 and err.count("\n") == 1
     assert err.startswith("meshstaple: error: --segments: used only by the mesh backend; --backends is capsule")
+
+
+IMAGE_FORMATS = ", ".join("." + f for f in image_formats())
+
+
+def test_the_image_formats_are_matplotlibs():
+    assert {"png", "pdf", "svg", "jpg"} <= set(image_formats()) and "xyz" not in image_formats()
+
+
+@pytest.mark.parametrize("command, flag, rule", [
+    (["show", "{cfg}", "-o", "{tmp}/s.xyz"], "-o", "{tmp}/s.xyz has '.xyz'; an image is written as one of " + IMAGE_FORMATS),
+    (["show", "{cfg}", "--pairs", "-o", "{tmp}/p.xyz"], "-o", "has '.xyz'; an image is written as one of "),
+    (["show", "{cfg}", "-o", "{tmp}/s"], "-o", "{tmp}/s has no suffix; an image is written as one of "),
+    (["show", "{cfg}", "-o", "{tmp}/none/s.png"], "-o", "the folder {tmp}/none does not exist"),
+    (["show", "{cfg}", "-o", "{tmp}"], "-o", "{tmp} is a folder; -o names the file that is written"),
+    (["convergence", "{cfg}", "-o", "{tmp}/cv.xyz"], "-o", "has '.xyz'; an image is written as one of "),
+    (["convergence", "{cfg}", "--json", "{tmp}/none/cv.json"], "--json", "the folder {tmp}/none does not exist"),
+    (["run", "{cfg}", "--json", "{tmp}/none/r.json"], "--json", "the folder {tmp}/none does not exist"),
+])
+def test_an_output_that_cannot_be_written_is_refused_before_the_config_is_read(tmp_path, capsys, command, flag, rule):
+    # the config does not exist: the output is checked first, so its error is the one line
+    fill = {"cfg": str(tmp_path / "never_read.yaml"), "tmp": str(tmp_path)}
+    code, err = run_cli([a.format(**fill) for a in command], capsys)
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith(f"meshstaple: error: {flag}: ") and rule.format(**fill) in err, err
+
+
+def test_pickup_scene_in_a_missing_folder_is_refused_before_the_bundles(tmp_path, capsys):
+    code, err = run_cli(["pickup", str(STANDARD), "-o", str(tmp_path / "out"), "--scene", str(tmp_path / "no/b.ply")],
+                        capsys)
+    assert code == 2 and err == f"meshstaple: error: --scene: the folder {tmp_path / 'no'} does not exist; --scene " \
+                                "writes into an existing folder\n"
+    assert not (tmp_path / "out" / "bundles").exists()
+
+
+@pytest.mark.parametrize("name, magic", [("design.svg", b"<?xml"), ("design.PDF", b"%PDF")])
+def test_show_writes_the_file_it_names(tmp_path, capsys, name, magic):
+    path = tmp_path / name
+    assert main(["show", str(STANDARD), "-o", str(path)]) == 0
+    assert capsys.readouterr().out == f"wrote {path}\n"
+    assert path.read_bytes().startswith(magic) and sorted(tmp_path.iterdir()) == [path]

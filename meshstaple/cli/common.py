@@ -1,4 +1,5 @@
-"""What several commands share: the config argument, progress bars, the optimum line."""
+"""What several commands share: the config argument, output paths checked before any work, progress bars,
+the optimum line."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 
 from meshstaple.errors import InputError
 
-__all__ = ["with_config", "progress_bar", "print_optimum", "output_folder"]
+__all__ = ["with_config", "progress_bar", "print_optimum", "output_folder", "output_file", "output_image"]
 
 
 def with_config(parser):
@@ -22,6 +23,31 @@ def output_folder(path, flag: str = "-o") -> None:
     """Refuse an output folder that is an existing file (its figures would be written into nothing)."""
     if path is not None and Path(path).exists() and not Path(path).is_dir():
         raise InputError(flag, f"{path} is a file; {flag} names the folder the files are written to")
+
+
+def output_file(path, flag: str) -> Path | None:
+    """Refuse an output file whose folder does not exist, or that is a folder: before any work, not after.
+
+    Returns ``path`` as a Path (None stays None).
+    """
+    if path is None:
+        return None
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(flag, f"{path} is a folder; {flag} names the file that is written")
+    if not path.parent.is_dir():
+        raise InputError(flag, f"the folder {path.parent} does not exist; {flag} writes into an existing folder")
+    return path
+
+
+def output_image(path, flag: str = "-o") -> Path | None:
+    """:func:`output_file` for a figure, whose suffix must be a format matplotlib writes
+    (:func:`meshstaple.plots.formats.image_file`)."""
+    if path is None:
+        return None
+    from meshstaple.plots.formats import image_file
+
+    return image_file(output_file(path, flag), flag)
 
 
 # Stages shorter than this many seconds print no progress line.

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
-from meshstaple.cli.common import with_config
+from meshstaple.cli.common import output_file, output_image, with_config
 from meshstaple.errors import InputError
 from meshstaple.schema import SEGMENTS
 
@@ -18,6 +17,7 @@ def convergence(args) -> int:
     from meshstaple.config import load_config
     from meshstaple.model.convergence import convergence_report
 
+    figure, data = output_image(args.output), output_file(args.json, "--json")
     if args.segments is not None and "mesh" not in args.backends:
         raise InputError("--segments", f"used only by the mesh backend; --backends is {' '.join(args.backends)} "
                                        "(add --backends mesh, or leave --segments out)")
@@ -26,12 +26,14 @@ def convergence(args) -> int:
     report = convergence_report(cfg, estimators=args.estimators, backends=args.backends, segments=segments,
                                 budget=args.budget)
     print(report.table())
-    if args.output:
+    if figure:
         from meshstaple.plots.convergence import plot_convergence
 
-        plot_convergence(report, args.output)
-    if args.json:
-        Path(args.json).write_text(json.dumps(report.to_dict(), indent=2))
+        plot_convergence(report, figure)
+        print(f"wrote {figure}")
+    if data:
+        data.write_text(json.dumps(report.to_dict(), indent=2))
+        print(f"wrote {data}")
     return 0
 
 

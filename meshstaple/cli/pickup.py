@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from meshstaple.cli.common import with_config
+from meshstaple.cli.common import output_file, with_config
 from meshstaple.config.pickup import PickupSpec
 
 __all__ = ["register"]
@@ -34,7 +34,7 @@ def pickup(args) -> int:
     bundles = spec.bundles if args.bundles is None else PickupSpec.check("bundles", args.bundles, "--bundles")
     particle = build_particle(cfg.particle, cfg.base_dir)
     out = Path(args.output or f"results/{cfg.name}.pickup")
-    scene = Path(args.scene) if args.scene else out / "bundle.ply"
+    scene = output_file(args.scene, "--scene") or out / "bundle.ply"
     if scene.suffix.lower() not in (".ply", ".glb"):
         from meshstaple.errors import InputError
 

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
-from meshstaple.cli.common import progress_bar, with_config
+from meshstaple.cli.common import output_file, progress_bar, with_config
 
 __all__ = ["register", "format_table"]
 
@@ -37,6 +36,7 @@ def run(args) -> int:
     from meshstaple.config import load_config
     from meshstaple.model.pipeline import run_config
 
+    data = output_file(args.json, "--json")
     cfg = load_config(args.config, args.set)
     progress = progress_bar(cfg.name)
     try:
@@ -44,8 +44,8 @@ def run(args) -> int:
     finally:
         progress.close()
     print(format_table(cfg.name, result))
-    if args.json:
-        Path(args.json).write_text(json.dumps(result.to_dict(), indent=2))
+    if data:
+        data.write_text(json.dumps(result.to_dict(), indent=2))
     return 0
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from meshstaple.cli.common import with_config
+from meshstaple.cli.common import output_image, with_config
 
 __all__ = ["register"]
 
@@ -10,17 +10,18 @@ __all__ = ["register"]
 def show(args) -> int:
     from meshstaple.config import build_particle, load_config
 
+    output = output_image(args.output)
     cfg = load_config(args.config, args.set)
     particle = build_particle(cfg.particle, cfg.base_dir)
     if args.pairs:
         from meshstaple.plots.pairs import render_pairs
 
-        render_pairs(particle, cfg, args.output)
+        render_pairs(particle, cfg, output)
     else:
         from meshstaple.plots.design import render_design
 
-        render_design(particle, args.output)
-    print(f"wrote {args.output}")
+        render_design(particle, output)
+    print(f"wrote {output}")
     return 0
 
 
