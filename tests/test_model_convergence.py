@@ -24,13 +24,22 @@ def test_mesh_excluded_volume_converges_to_capsule():
 def test_convergence_cli_writes_table_figure_and_json(tmp_path, capsys):
     out_png, out_json = tmp_path / "r.png", tmp_path / "r.json"
     code = main(["convergence", str(STANDARD), "--budget", "0.5", "-o", str(out_png), "--json", str(out_json),
-                 "--set", "sampling.chunk=4096", "--set", "sampling.samples=4096"])
+                 "--set", "sampling.chunk=4096", "--set", "sampling.samples=4096", "--set", "sampling.seed=7"])
     assert code == 0
     text = capsys.readouterr().out
-    assert "rqmc/capsule" in text and "union/capsule" in text and "plain/capsule" in text
+    rows = {line.split()[0]: line.split() for line in text.splitlines()[2:-3]}
+    assert sorted(rows) == ["plain/capsule", "rqmc/capsule", "union/capsule"]
+    header = text.splitlines()[1].split()
+    assert header[:5] == ["curve", "seed", "wall", "s", "samples"] and header[6] == "stderr"
+    assert all(row[1] == "7" and float(row[2]) > 0 and int(row[3]) > 0 and float(row[5]) > 0 for row in rows.values())
+    assert text.splitlines()[-2:] == [f"wrote {out_png}", f"wrote {out_json}"]
     data = json.loads(out_json.read_text())
+    assert data["seed"] == 7
     assert {c["estimator"] for c in data["curves"]} == {"rqmc", "union", "plain"}
-    assert all(len(c["wall_s"]) >= 1 for c in data["curves"])
+    for c in data["curves"]:
+        assert c["seed"] == 7 and len(c["wall_s"]) >= 1
+        assert len(c["wall_s"]) == len(c["value"]) == len(c["stderr"]) == len(c["samples"])
+        assert all(s > 0 for s in c["stderr"]) and c["samples"] == sorted(c["samples"])
     assert out_png.stat().st_size > 10000
 
 

@@ -30,11 +30,12 @@ __all__ = ["Curve", "ConvergenceReport", "convergence_report", "exact_v_ex"]
 
 @dataclass
 class Curve:
-    """One traced run: (seconds, value, stderr, samples) after each chunk."""
+    """One traced run from ``seed``: (seconds, value, stderr, samples) after each chunk."""
 
     estimator: str
     backend: str
     segments: int | None
+    seed: int | None = None
     times: list = field(default_factory=list)
     values: list = field(default_factory=list)
     stderrs: list = field(default_factory=list)
@@ -48,13 +49,14 @@ class Curve:
 
 @dataclass
 class ConvergenceReport:
-    """Curves of V_ex against wall time, with an exact or reference value."""
+    """Curves of V_ex against wall time, with an exact or reference value; every curve runs from ``seed``."""
 
     design: str
     curves: list
     exact: float | None
     reference: float | None
     reference_label: str
+    seed: int | None = None
 
     def mesh_bias(self, curve: Curve) -> float | None:
         """Mesh minus capsule plain estimate at the same sample count.
@@ -73,10 +75,12 @@ class ConvergenceReport:
         return curve.values[curve.samples.index(n)] - plain.values[plain.samples.index(n)]
 
     def table(self) -> str:
+        """The last point of every curve: seed, wall time, samples, V_ex, stderr, rse, |err|, figure of merit
+        1/(rse^2 t) and mesh bias, one line each."""
         target = self.exact if self.exact is not None else self.reference
         name = "exact" if self.exact is not None else f"ref ({self.reference_label})"
         lines = [f"convergence of v_ex for {self.design}; |err| against {name} = {target:.8g}",
-                 f"{'curve':<24} {'wall s':>8} {'samples':>10} {'v_ex':>12} {'stderr':>10} {'rse':>9} "
+                 f"{'curve':<24} {'seed':>6} {'wall s':>8} {'samples':>10} {'v_ex':>12} {'stderr':>10} {'rse':>9} "
                  f"{'|err|':>10} {'FOM':>10} {'mesh bias':>10}"]
         for c in self.curves:
             if not c.times:
@@ -86,20 +90,24 @@ class ConvergenceReport:
             fom = 1.0 / (rse * rse * t) if rse > 0 and t > 0 else math.inf
             bias = self.mesh_bias(c)
             bias_text = "" if bias is None else f"{bias:+.2e}"
-            lines.append(f"{c.label:<24} {t:>8.2f} {n:>10} {v:>12.6g} {s:>10.2g} {rse:>9.2e} "
+            lines.append(f"{c.label:<24} {c.seed!s:>6} {t:>8.2f} {n:>10} {v:>12.6g} {s:>10.2g} {rse:>9.2e} "
                          f"{abs(v - target):>10.2g} {fom:>10.3g} {bias_text:>10}")
         lines.append("mesh bias: mesh minus capsule plain estimate on the same placements (common random numbers)")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:
+        """The report as JSON-ready data: the design, seed, exact and reference values, and every curve's
+        points (wall time, value, stderr, samples) with its seed and mesh bias."""
         return {
             "design": self.design,
+            "seed": self.seed,
             "exact": self.exact,
             "reference": self.reference,
             "reference_label": self.reference_label,
             "curves": [
-                {"estimator": c.estimator, "backend": c.backend, "segments": c.segments, "wall_s": c.times,
-                 "value": c.values, "stderr": c.stderrs, "samples": c.samples, "mesh_bias": self.mesh_bias(c)}
+                {"estimator": c.estimator, "backend": c.backend, "segments": c.segments, "seed": c.seed,
+                 "wall_s": c.times, "value": c.values, "stderr": c.stderrs, "samples": c.samples,
+                 "mesh_bias": self.mesh_bias(c)}
                 for c in self.curves
             ],
         }
@@ -149,7 +157,7 @@ def convergence_report(
         raise InputError("--backends", "no estimator and backend combination applies to this particle")
     curves = []
     for est, backend, n in combos:
-        curve = Curve(est, backend, n)
+        curve = Curve(est, backend, n, seed=sampling.seed)
 
         def observe(e, t, c=curve):
             c.times.append(t)
@@ -166,4 +174,4 @@ def convergence_report(
     exact = exact_v_ex(particle, model.orientation)
     capsule = [c for c in curves if c.backend == "capsule" and c.values]
     best = min(capsule or curves, key=lambda c: c.stderrs[-1])
-    return ConvergenceReport(config.name, curves, exact, best.values[-1], best.label)
+    return ConvergenceReport(config.name, curves, exact, best.values[-1], best.label, seed=sampling.seed)
