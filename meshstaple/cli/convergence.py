@@ -40,12 +40,16 @@ def convergence(args) -> int:
 def register(sub) -> None:
     """Add ``convergence`` to the CLI's subparsers."""
     p = with_config(sub.add_parser("convergence", help="error against run time report"))
-    p.add_argument("-o", "--output", help="figure file, e.g. report.png")
-    p.add_argument("--json", help="write the report as JSON to this file")
-    p.add_argument("--estimators", nargs="+", default=["rqmc", "union", "plain"],
-                   choices=["rqmc", "union", "plain"])
-    p.add_argument("--backends", nargs="+", default=["capsule"], choices=["capsule", "mesh"])
-    p.add_argument("--segments", nargs="+", type=int, default=None,
-                   help="mesh resolutions for the mesh backend (default 16 32 64; only with --backends mesh)")
-    p.add_argument("--budget", type=float, default=20.0, help="seconds per estimator/backend curve")
+    p.add_argument("-o", "--output", metavar="IMAGE",
+                   help="write the figure to this image file, e.g. report.png (a format matplotlib writes)")
+    p.add_argument("--json", metavar="FILE", help="write the report as JSON to this file")
+    p.add_argument("--estimators", nargs="+", default=["rqmc", "union", "plain"], choices=["rqmc", "union", "plain"],
+                   help="V_ex estimators to trace (default: rqmc union plain); rqmc and union run on the capsule "
+                        "backend only")
+    p.add_argument("--backends", nargs="+", default=["capsule"], choices=["capsule", "mesh"],
+                   help="geometry engines to trace (default: capsule); capsule needs round sections")
+    p.add_argument("--segments", nargs="+", type=int, default=None, metavar="N",
+                   help="mesh resolutions for the mesh backend (default: 16 32 64; only with --backends mesh)")
+    p.add_argument("--budget", type=float, default=20.0, metavar="SECONDS",
+                   help="seconds per estimator/backend curve, in (0, 1e9] (default: 20)")
     p.set_defaults(func=convergence)

@@ -28,6 +28,8 @@ def show(args) -> int:
 def register(sub) -> None:
     """Add ``show`` to the CLI's subparsers."""
     p = with_config(sub.add_parser("show", help="render a design (or sampled pairs) to an image"))
-    p.add_argument("-o", "--output", required=True, help="image file, e.g. design.png")
-    p.add_argument("--pairs", action="store_true", help="render a sampled engaged and entangled pair")
+    p.add_argument("-o", "--output", required=True, metavar="IMAGE",
+                   help="image file, e.g. design.png (a format matplotlib writes)")
+    p.add_argument("--pairs", action="store_true",
+                   help="render the run's first sampled engaged and entangled pairs instead of the design")
     p.set_defaults(func=show)
