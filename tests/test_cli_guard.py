@@ -1,5 +1,7 @@
 """The guarded entry: every failure is one line; exit 2 for bad input, 1 for a bug, never a traceback."""
 
+import importlib
+import signal
 import subprocess
 import sys
 import warnings
@@ -147,3 +149,40 @@ def test_no_traceback_in_a_real_process(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "meshstaple.cli", "run", str(bad)], capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and "particle.file" in proc.stderr
+
+
+ARGV = {"export": [str(STANDARD), "-o", "x.stl"], "show": [str(STANDARD), "-o", "x.png"],
+        "results": ["x.sqlite"], "plot": ["x.sqlite", "-o", "figures"]}
+KEPT = "meshstaple: interrupted; finished results are kept"
+NOTHING = "meshstaple: interrupted; nothing was written (sweep, optimize and pickup keep finished results)"
+LEFT = {"sweep": KEPT, "optimize": KEPT, "pickup": KEPT,
+        "plot": "meshstaple: interrupted; the figures drawn before it are written"}
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_ctrl_c_says_what_the_command_kept(monkeypatch, capsys, command):
+    module = importlib.import_module(f"meshstaple.cli.{command}")
+    monkeypatch.setattr(module, command, fail_with(KeyboardInterrupt()))
+    assert main([command, *ARGV.get(command, [str(STANDARD)])]) == 130
+    assert one_line(capsys) == LEFT.get(command, NOTHING)
+
+
+def _as_from_a_terminal():
+    # a job started in the background by a non-interactive shell inherits SIGINT ignored;
+    # a terminal's Ctrl-C reaches a process whose SIGINT has its default action
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def test_ctrl_c_during_a_real_run_says_nothing_was_written(tmp_path):
+    # the run's model gets a real SIGINT once it starts, as a Ctrl-C mid-run would
+    script = ("import os, signal, sys\n"
+              "import meshstaple.model.pipeline as pipeline\n"
+              "from meshstaple.cli import main\n"
+              "pipeline.run_config = lambda *a, **k: os.kill(os.getpid(), signal.SIGINT)\n"
+              "sys.exit(main(sys.argv[1:]))\n")
+    out = tmp_path / "run.json"
+    proc = subprocess.run([sys.executable, "-c", script, "run", str(STANDARD), "--json", str(out)],
+                          capture_output=True, text=True, preexec_fn=_as_from_a_terminal, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert proc.stderr.strip().splitlines() == [NOTHING]
+    assert not out.exists()

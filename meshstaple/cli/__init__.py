@@ -11,7 +11,9 @@ line on stderr:
   system cannot read or write): ``meshstaple: error: ...``, exit code 2;
 * a bug: ``meshstaple: internal error: ...`` with how to report it, exit
   code 1 (``--debug`` also prints the traceback);
-* Ctrl-C: exit code 130, finished results kept.
+* Ctrl-C: exit code 130 and what is left: :data:`RESUMABLE` commands keep
+  their finished results and resume on a rerun, ``plot`` keeps the figures
+  drawn before it, every other command wrote nothing.
 
 The first run after an install compiles the numba kernels; it says so
 once (``meshstaple: compiling kernels, first run only``) when a compile
@@ -33,9 +35,15 @@ from meshstaple import __version__
 from meshstaple._kernels.compiling import MESSAGE, announce_compiles
 from meshstaple.errors import InputError, one_line
 
-__all__ = ["main", "build_parser", "COMMANDS"]
+__all__ = ["main", "build_parser", "COMMANDS", "RESUMABLE"]
 
 COMMANDS = ("run", "export", "show", "convergence", "sweep", "results", "plot", "optimize", "pickup")
+# the commands that store each finished result as it comes (a rerun resumes)
+RESUMABLE = ("sweep", "optimize", "pickup")
+# what Ctrl-C leaves behind, by command
+_INTERRUPTED = {**dict.fromkeys(RESUMABLE, "finished results are kept"),
+                "plot": "the figures drawn before it are written"}
+_NOTHING = "nothing was written (sweep, optimize and pickup keep finished results)"
 
 _REPORT = (f"this is a bug in meshstaple {__version__}; please report it with this line, the command and its "
            "config (rerun with --debug for the traceback)")
@@ -99,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
             print(_line(f"meshstaple: error: {where}{exc.strerror or exc}"), file=sys.stderr)
             return 2
         except KeyboardInterrupt:
-            print("meshstaple: interrupted; finished results are kept", file=sys.stderr)
+            print(f"meshstaple: interrupted; {_INTERRUPTED.get(args.command, _NOTHING)}", file=sys.stderr)
             return 130
         except Exception as exc:  # noqa: BLE001 - the guard: every other failure is a bug, reported in one line
             if args.debug:
