@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from meshstaple.cli import main
-from meshstaple.config import parse_config
+from meshstaple.config import load_config, parse_config
 from meshstaple.errors import InputError
 from meshstaple.sweep.grid import crossing_legs, design_seed, expand
 
@@ -134,3 +134,18 @@ def test_dry_run_counts(tmp_path, capsys):
     assert main(["sweep", str(path), "--store", str(tmp_path / "s.sqlite"), "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert out.startswith("88 grid designs: skipped ") and "crossing_legs" in out
+
+
+def test_a_set_grid_key_reads_as_its_dotted_key(tmp_path):
+    # --set splits every dot: sweep.grid.particle.angle=[..] arrives as grid: {particle: {angle: [..]}}
+    raw = {"model": {"outputs": ["v_ex", "phi"]}, "sampling": {"samples": 2000, "seed": 7},
+           "sweep": {"grid": {"particle.leg": [0.3, 0.6]}}}
+    path = tmp_path / "t.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    cfg = load_config(path, ["sweep.grid.particle.angle=[60, 90]", "sweep.grid.model.packing_constant=[5, 6]"])
+    dotted = sweep_config({"particle.leg": [0.3, 0.6], "particle.angle": [60, 90], "model.packing_constant": [5, 6]})
+    assert cfg.sweep == dotted.sweep
+    assert [d.config.hash() for d in expand(cfg).designs] == [d.config.hash() for d in expand(dotted).designs]
+    with pytest.raises(InputError, match=r"^sweep.grid.particle.angel: is not a particle or model key; did you "
+                                         r"mean particle.angle"):
+        load_config(path, ["sweep.grid.particle.angel=[60, 90]"])

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from meshstaple.config.sections import ModelSpec
-from meshstaple.config.sweep import FILTERS
+from meshstaple.config.sweep import FILTERS, dotted_keys
 from meshstaple.errors import InputError, shown
 from meshstaple.model.outputs import MODEL_OUTPUTS
 from meshstaple.particle.kinds import kind_of
@@ -190,19 +190,6 @@ def _numeric(section: str, leaf: str) -> str | None:
     return None
 
 
-def _flatten_space(raw: dict) -> dict:
-    """Accept ``particle.angle: [..]`` and ``particle: {angle: [..]}`` (what ``--set`` makes)."""
-    out = {}
-    for key, spec in raw.items():
-        key = str(key)
-        if "." not in key and isinstance(spec, dict) and key in SPACE_SECTIONS:
-            for leaf, sub in spec.items():
-                out[f"{key}.{leaf}"] = sub
-        else:
-            out[key] = spec
-    return out
-
-
 def _dimension(key: str, spec: Any, kind) -> Dimension:
     name = f"optimize.space.{key}"
     section, _, leaf = key.partition(".")
@@ -303,10 +290,12 @@ def read_optimize(raw: Any, sections: dict) -> OptimizeSpec | None:
                                                f"{', '.join(MODEL_OUTPUTS)}){suggestion(objective, MODEL_OUTPUTS)}")
     direction = Choice(DIRECTIONS)("optimize.direction", raw.get("direction", "maximize"))
     space = raw.get("space")
+    if isinstance(space, dict):
+        space = dotted_keys(space, SPACE_SECTIONS)
     if not isinstance(space, dict) or not space:
         raise InputError("optimize.space", "expected a mapping of numeric particle or model keys to [low, high]")
     kind = kind_of(sections["particle"].kind)
-    dims = tuple(_dimension(key, spec, kind) for key, spec in _flatten_space(space).items())
+    dims = tuple(_dimension(str(key), spec, kind) for key, spec in space.items())
     constraints = raw.get("constraints", [])
     if isinstance(constraints, str):
         constraints = [constraints]

@@ -20,7 +20,7 @@ from meshstaple.particle.kinds import kind_of
 from meshstaple.particle.spec import ParticleSpec
 from meshstaple.schema import Choice, Count, Real, suggestion
 
-__all__ = ["SweepSpec", "FILTERS", "MAX_DESIGNS", "read_sweep", "crossing_legs"]
+__all__ = ["SweepSpec", "FILTERS", "MAX_DESIGNS", "read_sweep", "crossing_legs", "dotted_keys"]
 
 MAX_DESIGNS = 1_000_000
 
@@ -36,6 +36,27 @@ def crossing_legs(config) -> bool:
 FILTERS = {"crossing_legs": crossing_legs}
 
 GRID_SECTIONS = {"particle": ParticleSpec, "model": ModelSpec}
+
+
+def dotted_keys(raw: dict, sections: dict) -> dict:
+    """A grid's or a search space's keys, all dotted: ``particle: {angle: ..}`` (what ``--set``
+    makes of ``sweep.grid.particle.angle=..``) read as ``particle.angle: ..``, in order.
+
+    Parameters
+    ----------
+    raw : dict
+        The mapping as read; keys that name no section of ``sections`` are kept as they are.
+    sections : dict
+        Section name -> its declaration, the sections whose keys may be nested.
+    """
+    out = {}
+    for key, spec in raw.items():
+        if isinstance(key, str) and key in sections and isinstance(spec, dict):
+            for leaf, sub in spec.items():
+                out[f"{key}.{leaf}"] = sub
+        else:
+            out[key] = spec
+    return out
 
 
 @dataclass(frozen=True)
@@ -88,6 +109,8 @@ def read_sweep(raw, sections: dict) -> SweepSpec | None:
             extra = suggestion(name, ["grid", "skip"], prefix="sweep.") or "; known keys: grid, skip"
             raise InputError(f"sweep.{name if isinstance(name, str) else shown(name)}", f"unknown key{extra}")
     grid = raw.get("grid")
+    if isinstance(grid, dict):
+        grid = dotted_keys(grid, GRID_SECTIONS)
     if not isinstance(grid, dict) or not grid:
         raise InputError("sweep.grid", "expected a mapping of dotted keys to {linspace: [start, stop, count]} or a list")
     kind = kind_of(sections["particle"].kind)
