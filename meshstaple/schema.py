@@ -40,13 +40,16 @@ from meshstaple.errors import InputError, shown
 __all__ = [
     "Rule", "Real", "Length", "Angle", "Fraction", "Count", "Choice", "Choices", "Maybe", "Text", "FilePath",
     "Section", "key", "unknown_key", "check_ratios", "only",
-    "LENGTH_RANGE", "RATIO", "MAX_SEED", "MAX_SEGMENTS", "SEGMENTS", "TIME_BUDGET",
+    "LENGTH_RANGE", "RATIO", "MAX_SEED", "MAX_SEGMENTS", "SEGMENTS",
+    "MAX_SAMPLES", "MAX_CHUNK", "SAMPLES", "CHUNK", "TARGET_RSE", "TIME_BUDGET",
 ]
 
 LENGTH_RANGE = (1e-30, 1e30)
 RATIO = 1e12
 MAX_SEED = 2**63 - 1
 MAX_SEGMENTS = 256
+MAX_SAMPLES = 2**53
+MAX_CHUNK = 2**20
 
 
 def _is_number(v: Any) -> bool:
@@ -289,7 +292,15 @@ class FilePath(Text):
 #: Circular segments of round meshes: ``sampling.segments``, ``export --segments``, ``build_mesh``.
 SEGMENTS = Count(3, MAX_SEGMENTS, "finer than any engine or print needs")
 
-#: Wall seconds a run may take: ``sampling.time_budget``, ``optimize.time_budget``, ``convergence --budget``.
+# When sampling stops: the ``sampling`` keys and :class:`~meshstaple.model.montecarlo.Budget`, one rule each.
+#: Samples of a stage (``sampling.samples``, ``Budget.samples``).
+SAMPLES = Count(1, MAX_SAMPLES, "so that hit counts stay exact in double precision")
+#: Samples held in memory at once (``sampling.chunk``, ``sampling.tbt_chunk``, ``Budget.chunk``).
+CHUNK = Count(1, MAX_CHUNK, "samples held in memory at once")
+#: Target relative standard error (``sampling.target_rse``, ``Budget.target_rse``).
+TARGET_RSE = Real(1e-9, 1.0)
+#: Wall seconds a run may take: ``sampling.time_budget``, ``Budget.time_budget``, ``optimize.time_budget``,
+#: ``convergence --budget``.
 TIME_BUDGET = Real(0.0, 1e9, open_lo=True, unit="s")
 
 

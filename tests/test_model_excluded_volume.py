@@ -11,6 +11,8 @@ import numba
 import numpy as np
 import pytest
 
+from meshstaple.config import parse_config
+from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate
 from meshstaple.model.excluded_volume import ExcludedVolume, excluded_radius, packing_density, packing_fraction
 from meshstaple.model.montecarlo import Budget
@@ -156,3 +158,22 @@ def test_derived_quantities_propagate_errors():
     assert pf.value == pytest.approx(0.115) and pf.rse == pytest.approx(0.01)
     r = excluded_radius(v)
     assert r.value == pytest.approx((3 * 0.2 / (4 * math.pi)) ** (1 / 3)) and r.rse == pytest.approx(0.01 / 3)
+
+
+@pytest.mark.parametrize("name,value", [("samples", 0), ("samples", -5), ("samples", 2.5), ("samples", True),
+                                        ("target_rse", math.nan), ("target_rse", 0.0), ("target_rse", 2.0),
+                                        ("time_budget", math.inf), ("time_budget", 0.0), ("time_budget", -1.0),
+                                        ("chunk", 0), ("chunk", 2**21)])
+def test_budget_refuses_what_its_sampling_key_refuses_with_the_same_words(name, value):
+    with pytest.raises(InputError) as api:
+        Budget(**{name: value})
+    with pytest.raises(InputError) as config:
+        parse_config({"sampling": {name: value}})
+    assert api.value.key == f"Budget.{name}" and config.value.key == f"sampling.{name}"
+    assert api.value.message == config.value.message
+
+
+def test_budget_values_are_normalised_like_the_config_s():
+    b = Budget(samples=1000.0, target_rse=1, time_budget=2)
+    assert (b.samples, b.target_rse, b.time_budget) == (1000, 1.0, 2.0) and type(b.samples) is int
+    assert Budget().cap == 200000 and Budget(target_rse=0.1).cap == math.inf

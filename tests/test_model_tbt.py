@@ -13,6 +13,7 @@ import pytest
 
 from meshstaple._kernels import tbt as kt
 from meshstaple._kernels.sampling import chunk_key
+from meshstaple.errors import InputError
 from meshstaple.model.montecarlo import Budget
 from meshstaple.model.tbt import bounce, engaged, throw
 from meshstaple.particle import sphere, staple
@@ -196,3 +197,10 @@ def test_placement_centre_box_equals_centroid_for_a_symmetric_rod():
     c = base_model(placement_centre="box").run(p, 0.37, seed=4, budget=budget(8192)).probabilities
     d = base_model().run(p, 0.37, seed=4, budget=budget(8192)).probabilities
     assert c["p_v"].value != d["p_v"].value
+
+
+@pytest.mark.parametrize("r_ex,rule", [(math.nan, "must be finite"), (math.inf, "must be finite"),
+                                       (-1.0, "must be positive"), (0.0, "must be positive")])
+def test_a_placement_sphere_that_is_not_finite_and_positive_is_refused(r_ex, rule):
+    with pytest.raises(InputError, match=f"^r_ex: {rule}"):
+        base_model().run(staple(), r_ex, seed=1, budget=budget(64))

@@ -19,13 +19,11 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from meshstaple.model.outputs import MODEL_OUTPUTS, OUTPUTS
-from meshstaple.schema import (MAX_SEED, SEGMENTS, TIME_BUDGET, Angle, Choice, Choices, Count, Length, Maybe,
-                               PowerOfTwo, Real, Section, key, only)
+from meshstaple.schema import (CHUNK, MAX_SEED, SAMPLES, SEGMENTS, TARGET_RSE, TIME_BUDGET, Angle, Choice, Choices,
+                               Count, Length, Maybe, PowerOfTwo, Section, key, only)
 
-__all__ = ["ModelSpec", "SamplingSpec", "MAX_SAMPLES", "MAX_CHUNK", "MAX_DIRECTIONS"]
+__all__ = ["ModelSpec", "SamplingSpec", "MAX_DIRECTIONS"]
 
-MAX_SAMPLES = 2**53
-MAX_CHUNK = 2**20
 MAX_DIRECTIONS = 1024
 
 
@@ -73,8 +71,7 @@ class SamplingSpec(Section):
 
     SECTION = "sampling"
 
-    samples: int = key(200000, Count(1, MAX_SAMPLES, "so that hit counts stay exact in double precision"),
-                       "samples per stage, the cap when a target is set")
+    samples: int = key(200000, SAMPLES, "samples per stage, the cap when a target is set")
     seed: int = key(1, Count(0, MAX_SEED, "seeds are stored as 64-bit integers"), "the run's only source of "
                     "randomness", stream=True)
     backend: str = key("auto", Choice(("auto", "capsule", "mesh")),
@@ -84,19 +81,15 @@ class SamplingSpec(Section):
     scrambles: int = key(16, Count(16, 4096, "independent scrambles of the rqmc estimator"),
                          "R, the rqmc estimator's independent scrambles (its error bar)", stream=True)
     rotation_points: int = key(16, PowerOfTwo(1, 1024), "P, rqmc points per rotation", stream=True)
-    target_rse: float | None = key(None, Maybe(Real(1e-9, 1.0)),
-                                   "stop once every estimate has this relative standard error")
-    time_budget: float | None = key(None, Maybe(TIME_BUDGET),
-                                    "stop after this many seconds")
+    target_rse: float | None = key(None, Maybe(TARGET_RSE), "stop once every estimate has this relative standard error")
+    time_budget: float | None = key(None, Maybe(TIME_BUDGET), "stop after this many seconds")
     directions: int = key(1, Count(1, MAX_DIRECTIONS, "throw directions per placement"),
                           "K throw directions per placement (1: one uniform direction)")
     segments: int = key(32, SEGMENTS, "circular segments of the meshes of the mesh engine")
     mesh_normals: str = key("wire", Choice(("wire", "facets")), "mesh engine's contact normal on a round design: "
                             "the round wire's or the facet's")
-    chunk: int = key(65536, Count(1, MAX_CHUNK, "samples held in memory at once"), "V_ex samples per chunk",
-                     stream=True)
-    tbt_chunk: int = key(4096, Count(1, MAX_CHUNK, "samples held in memory at once"),
-                         "throw-bounce-tangle placements per chunk", stream=True)
+    chunk: int = key(65536, CHUNK, "V_ex samples per chunk", stream=True)
+    tbt_chunk: int = key(4096, CHUNK, "throw-bounce-tangle placements per chunk", stream=True)
 
     APPLIES: ClassVar[dict] = {
         "scrambles": only("by the rqmc estimator", estimator=("rqmc",)),

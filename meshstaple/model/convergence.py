@@ -20,7 +20,7 @@ from meshstaple.model.excluded_volume import ExcludedVolume
 from meshstaple.model.montecarlo import Budget
 from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.particle import Particle
-from meshstaple.schema import TIME_BUDGET
+from meshstaple.schema import TARGET_RSE, TIME_BUDGET
 
 if TYPE_CHECKING:
     from meshstaple.config import Config
@@ -168,7 +168,8 @@ def convergence_report(
         ev = ExcludedVolume(estimator=est, orientation=model.orientation, pancake_rule=model.pancake_rule,
                             sampling_radius=model.sampling_radius, backend=backend, segments=n or 32)
         ev.run(particle, seed=sampling.seed, budget=Budget(samples=1024, chunk=1024))  # compile outside the trace
-        ev.run(particle, seed=sampling.seed, budget=Budget(target_rse=1e-12, time_budget=budget,
+        never_met = TARGET_RSE.lo  # the curve runs for its whole time budget
+        ev.run(particle, seed=sampling.seed, budget=Budget(target_rse=never_met, time_budget=budget,
                                                            chunk=min(sampling.chunk, 8192)), observer=observe)
         curves.append(curve)
     exact = exact_v_ex(particle, model.orientation)

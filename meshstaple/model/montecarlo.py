@@ -32,6 +32,7 @@ from meshstaple._kernels import sobol
 from meshstaple._kernels.sampling import chunk_key
 from meshstaple._kernels.sums import moment_sums
 from meshstaple.model.estimate import RunStats
+from meshstaple.schema import CHUNK, SAMPLES, TARGET_RSE, TIME_BUDGET, Maybe
 
 __all__ = ["Budget", "Accumulator", "run_chunks", "Replicates", "run_scrambles"]
 
@@ -39,6 +40,11 @@ MIN_CHUNKS_FOR_TARGET = 4
 DEFAULT_SAMPLES = 200000
 SCRAMBLES = 0x5C  # spawn-key tag of the scrambles, apart from the chunk keys (stream, c)
 FIRST_ROWS = 32  # points of each scramble in the first round of run_scrambles
+
+
+# Budget's arguments and the rules of the sampling keys they mirror
+_RULES = (("samples", Maybe(SAMPLES)), ("target_rse", Maybe(TARGET_RSE)), ("time_budget", Maybe(TIME_BUDGET)),
+          ("chunk", CHUNK))
 
 
 @dataclass(frozen=True)
@@ -57,12 +63,25 @@ class Budget:
         Stop when this many seconds are spent [s].
     chunk : int
         Samples per chunk (part of what makes a run reproducible).
+
+    Raises
+    ------
+    InputError
+        Keyed by ``Budget.<argument>``: a value the rule of its ``sampling``
+        key refuses (:data:`~meshstaple.schema.SAMPLES`,
+        :data:`~meshstaple.schema.TARGET_RSE`,
+        :data:`~meshstaple.schema.TIME_BUDGET`,
+        :data:`~meshstaple.schema.CHUNK`).
     """
 
     samples: int | None = None
     target_rse: float | None = None
     time_budget: float | None = None
     chunk: int = 65536
+
+    def __post_init__(self):
+        for name, rule in _RULES:
+            object.__setattr__(self, name, rule(f"Budget.{name}", getattr(self, name)))
 
     @property
     def cap(self) -> float:

@@ -31,6 +31,7 @@ from meshstaple.model.notes import explain
 from meshstaple.model.outputs import PICKUP_OUTPUTS, needed_stages
 from meshstaple.particle.kinds import build_particle
 from meshstaple.particle.particle import Particle
+from meshstaple.schema import TARGET_RSE
 
 if TYPE_CHECKING:
     from meshstaple.config import Config
@@ -213,11 +214,13 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
 
         tbt = ThrowBounceTangle.from_spec(model, sampling)
         build_progress = (lambda done, total: progress("mesh pair", done, math.nan, total)) if progress else None
-        remaining = None if sampling.time_budget is None else max(sampling.time_budget - vex.stats.wall_s, 0.0)
+        # a spent time budget leaves the smallest one: the stage stops after its first chunk
+        remaining = (None if sampling.time_budget is None
+                     else max(sampling.time_budget - vex.stats.wall_s, math.ulp(0.0)))
         target = sampling.target_rse
         if target is not None and "phi_t" in outputs:
             # phi_t = phi p_t: leave room for phi's own error, so phi_t meets the target too
-            target = math.sqrt(max(target**2 - values["phi"].rse ** 2, 0.25 * target**2))
+            target = max(math.sqrt(max(target**2 - values["phi"].rse ** 2, 0.25 * target**2)), TARGET_RSE.lo)
         tbt_budget = Budget(sampling.samples, target, remaining, sampling.tbt_chunk)
         res = tbt.run(
             particle,

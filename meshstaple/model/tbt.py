@@ -52,6 +52,7 @@ from meshstaple.model.excluded_volume import orientation_bases
 from meshstaple.model.montecarlo import Accumulator, Budget, run_chunks
 from meshstaple.model.outputs import REGISTRY, TBT_OUTPUTS, needed_stages
 from meshstaple.particle.particle import Particle
+from meshstaple.schema import Real
 
 __all__ = ["ThrowBounceTangle", "TBTResult", "Placements", "net_corners", "placement_centre", "ratio_product",
            "capsule_pair", "mesh_pair", "tbt_pair", "engine_name", "overlapping", "throw", "engaged", "bounce",
@@ -70,6 +71,7 @@ ORIENTATIONS = ("isotropic", "pancake", "euler")
 PLACEMENTS = {"area": AREA, "polar": POLAR}
 CENTRES = ("centroid", "box", "crown", "vertex_mean")
 THROW_LIMITS = ("none", "r_ex")
+R_EX = Real(0.0, open_lo=True)  # the placement sphere's radius
 
 
 def _choice(key: str, value: str, options) -> str:
@@ -617,7 +619,9 @@ class ThrowBounceTangle:
         What :func:`meshstaple._kernels.tbt.tbt_samples` takes before the
         chunk key and size; ``outputs`` decides which stages run;
         ``build_progress(done, total)`` follows the pair's build (:meth:`pair`).
+        ``r_ex`` must be finite and positive (:class:`InputError` keyed ``r_ex``).
         """
+        r_ex = R_EX("r_ex", r_ex)
         pair = self.pair(particle, build_progress)
         stages = needed_stages([o for o in outputs if o in REGISTRY])
         mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
@@ -647,7 +651,7 @@ class ThrowBounceTangle:
         particle : Particle
             A round backbone (the capsule engine).
         r_ex : float
-            Radius of the placement sphere [length], Eq. 4.
+            Radius of the placement sphere [length], Eq. 4: finite and positive.
         seed : int
         budget : Budget
             ``samples`` counts placements, accepted or not. A target leaves
@@ -663,6 +667,11 @@ class ThrowBounceTangle:
         build_progress : callable, optional
             ``build_progress(done, total)`` in triangles while a mesh pair is
             built (:func:`mesh_pair`), before the first chunk.
+
+        Raises
+        ------
+        InputError
+            ``r_ex`` not finite or not positive; the rules of :meth:`pair`.
         """
         args = self.kernel_arguments(particle, r_ex, outputs, build_progress)
         wanted = [o for o in TBT_OUTPUTS if o in outputs or (o == "p_t" and "phi_t" in outputs)]
