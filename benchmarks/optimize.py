@@ -44,7 +44,6 @@ not judged).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform

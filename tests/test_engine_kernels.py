@@ -1,7 +1,9 @@
 """Compiled primitives and the fused kernels other stages call directly."""
 
+import math
 from fractions import Fraction
 
+import numba as nb
 import numpy as np
 import pytest
 
@@ -10,6 +12,49 @@ from meshstaple._kernels import overlap as ov
 from meshstaple._kernels import rotations as rt
 from meshstaple._kernels import sampling, toi
 from meshstaple.particle import staple, zshape
+
+# -- references: the package's per-pose primitives, looped over poses given explicitly ---------------
+
+
+@nb.njit
+def quats_to_matrices(quats):
+    """(k, 4) quaternions (w, x, y, z) -> (k, 3, 3) rotation matrices."""
+    out = np.empty((quats.shape[0], 3, 3))
+    for i in range(quats.shape[0]):
+        rt.store_matrix(rt.quat_to_matrix(quats[i, 0], quats[i, 1], quats[i, 2], quats[i, 3]), out[i])
+    return out
+
+
+@nb.njit
+def capsule_overlaps(segs1, segs2, rho, reach, rotations, translations):
+    """(k,) bool: overlap for poses given as matrices (k, 3, 3) and translations (k, 3)."""
+    out = np.empty(rotations.shape[0], dtype=np.bool_)
+    sph1 = ov.segment_spheres(segs1)
+    sph2 = ov.segment_spheres(segs2)
+    for p in range(rotations.shape[0]):
+        t = translations[p]
+        out[p] = ov.chains_overlap(segs1, sph1, segs2, sph2, ov.matrix9(rotations[p]), t[0], t[1], t[2], rho, reach)
+    return out
+
+
+@nb.njit
+def capsule_min_distance(segs1, segs2, rot, t):
+    """Centreline distance between chain 1 and chain 2 posed by (rot (3, 3), t (3,)) [length]."""
+    return math.sqrt(ov.chain_min_dist2(segs1, segs2, ov.matrix9(rot), t[0], t[1], t[2], -1.0)[0])
+
+
+@nb.njit
+def capsule_impacts_fan(segs1, segs2, rho, reach, rotation, translation, directions):
+    """(k,) times of impact of one pose (rotation (3, 3), translation (3,)) along k unit directions."""
+    sph1, sph2, tau2 = toi.impact_setup(segs1, segs2, rho)
+    r = ov.matrix9(rotation)
+    t = translation
+    dist = np.empty(directions.shape[0])
+    for p in range(directions.shape[0]):
+        u = directions[p]
+        dist[p] = toi.chain_impact(segs1, sph1, segs2, sph2, tau2, r, t[0], t[1], t[2], u[0], u[1], u[2], rho,
+                                   reach)[0]
+    return dist
 
 
 def _exact_orient(a, b, c, d):
@@ -120,7 +165,7 @@ def test_rotations():
 
     rng = np.random.default_rng(11)
     q = rng.normal(size=(1000, 4))
-    mats = rt.quats_to_matrices(q)
+    mats = quats_to_matrices(q)
     ref = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()  # scipy is scalar-last
     assert np.abs(mats - ref).max() < 1e-14
     assert rt.rotation_errors(mats).max() < 1e-14
@@ -148,20 +193,19 @@ def test_fused_overlap_kernels_agree():
     u = sampling.uniforms(key, n, 6)
     rots = rt.uniform_rotations(np.ascontiguousarray(u[:, :3]))
     trs = np.array([rt.ball_point(*v, reach) for v in u[:, 3:]])
-    by_matrix = ov.capsule_overlaps(s1, s2, rho, reach, rots, trs)
+    by_matrix = capsule_overlaps(s1, s2, rho, reach, rots, trs)
     dist = ov.capsule_distances(s1, s2, rots, trs)
     assert 0.01 < by_matrix.mean() < 0.2
     assert np.array_equal(by_matrix, dist < rho)
-    assert np.array_equal(ov.capsule_overlaps_uniform(s1, s2, rho, reach, reach, u), by_matrix)
     assert np.array_equal(ov.capsule_overlaps_keyed(s1, s2, rho, reach, reach, key, n), by_matrix)
     quats = np.array([rt.uniform_quaternion(*v) for v in u[:, :3]])
-    assert np.abs(rt.quats_to_matrices(quats) - rots).max() < 1e-15
-    assert ov.capsule_min_distance(s1, s2, rots[7], trs[7]) == dist[7]
+    assert np.abs(quats_to_matrices(quats) - rots).max() < 1e-15
+    assert capsule_min_distance(s1, s2, rots[7], trs[7]) == dist[7]
     # Time of impact: full, distances only, and one pose with many directions.
     d = rng_dirs(n)
     full = toi.capsule_impacts(s1, s2, rho / 2, rho / 2, reach, rots, 2 * trs, d)[0]
     assert np.array_equal(toi.capsule_impact_distances(s1, s2, rho, reach, rots, 2 * trs, d), full)
-    fan = toi.capsule_impacts_fan(s1, s2, rho, reach, rots[0], 2 * trs[0], d)
+    fan = capsule_impacts_fan(s1, s2, rho, reach, rots[0], 2 * trs[0], d)
     one = toi.capsule_impact_distances(s1, s2, rho, reach, np.repeat(rots[:1], n, 0), np.repeat(2 * trs[:1], n, 0), d)
     assert np.array_equal(fan, one) and np.isfinite(fan).any()
 

@@ -125,15 +125,6 @@ def pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radiu
     return fwd, bwd
 
 
-@nb.njit(cache=True)
-def net_crossing_pose(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, rotation,
-                      translation):
-    """(forward, backward) for one pose, rotation (3, 3) and translation (3,)."""
-    t = translation
-    return pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b,
-                          matrix9(rotation), t[0], t[1], t[2])
-
-
 @nb.njit(cache=True, parallel=True)
 def net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, rotations,
                        translations):

@@ -86,12 +86,6 @@ def chain_min_dist2(segs1, segs2, r, tx, ty, tz, stop2):
 
 
 @nb.njit(cache=True)
-def capsule_min_distance(segs1, segs2_body, rot, t):
-    """Centreline distance between chain 1 and chain 2 posed by (rot (3, 3), t (3,)) [length]."""
-    return math.sqrt(chain_min_dist2(segs1, segs2_body, matrix9(rot), t[0], t[1], t[2], -1.0)[0])
-
-
-@nb.njit(cache=True)
 def segment_spheres(segs):
     """(m, 5) per segment of (m, 2, 3): midpoint, half-length, and the larger |end point|."""
     m = segs.shape[0]
@@ -198,19 +192,6 @@ def capsule_overlap_distances(segs1, segs2, rho, rotations, translations):
     return overlap, dist
 
 
-@nb.njit(cache=True, parallel=True)
-def capsule_overlaps(segs1, segs2, rho, reach, rotations, translations):
-    """(k,) bool: overlap for poses given as matrices (k, 3, 3) and translations (k, 3)."""
-    k = rotations.shape[0]
-    out = np.empty(k, dtype=np.bool_)
-    sph1 = segment_spheres(segs1)
-    sph2 = segment_spheres(segs2)
-    for p in nb.prange(k):
-        t = translations[p]
-        out[p] = chains_overlap(segs1, sph1, segs2, sph2, matrix9(rotations[p]), t[0], t[1], t[2], rho, reach)
-    return out
-
-
 @nb.njit(cache=True)
 def uniform_pose_overlap(segs1, sph1, segs2, sph2, rho, reach, radius, u0, u1, u2, u3, u4, u5):
     """Overlap of the pose built from six uniforms: Haar rotation from u0..u2
@@ -224,28 +205,12 @@ def uniform_pose_overlap(segs1, sph1, segs2, sph2, rho, reach, radius, u0, u1, u
 
 
 @nb.njit(cache=True, parallel=True)
-def capsule_overlaps_uniform(segs1, segs2, rho, reach, radius, u):
-    """(k,) bool: overlap of random poses built in the kernel from uniforms u (k, 6).
-
-    See :func:`uniform_pose_overlap`; ``out.sum()`` counts the overlaps.
-    """
-    k = u.shape[0]
-    out = np.empty(k, dtype=np.bool_)
-    sph1 = segment_spheres(segs1)
-    sph2 = segment_spheres(segs2)
-    for p in nb.prange(k):
-        v = u[p]
-        out[p] = uniform_pose_overlap(segs1, sph1, segs2, sph2, rho, reach, radius, v[0], v[1], v[2], v[3], v[4], v[5])
-    return out
-
-
-@nb.njit(cache=True, parallel=True)
 def capsule_overlaps_keyed(segs1, segs2, rho, reach, radius, key, n):
     """(n,) bool: overlap of n random poses whose uniforms are drawn in the kernel.
 
     Uniform d of pose i is ``sampling.uniform(key, 6 i + d)`` (counter-based,
     so independent of threads), mapped by :func:`uniform_pose_overlap`; this
-    equals :func:`capsule_overlaps_uniform` on ``sampling.uniforms(key, n, 6)``.
+    equals :func:`uniform_pose_overlap` on the rows of ``sampling.uniforms(key, n, 6)``.
     """
     out = np.empty(n, dtype=np.bool_)
     sph1 = segment_spheres(segs1)

@@ -66,15 +66,6 @@ def store_matrix(m, out):
 
 
 @nb.njit(cache=True, parallel=True)
-def quats_to_matrices(quats):
-    """(k, 4) quaternions (w, x, y, z) -> (k, 3, 3) rotation matrices."""
-    out = np.empty((quats.shape[0], 3, 3))
-    for i in nb.prange(quats.shape[0]):
-        store_matrix(quat_to_matrix(quats[i, 0], quats[i, 1], quats[i, 2], quats[i, 3]), out[i])
-    return out
-
-
-@nb.njit(cache=True, parallel=True)
 def uniform_rotations(u):
     """(k, 3) uniforms -> (k, 3, 3) Haar-uniform rotations (see :func:`uniform_quaternion`)."""
     out = np.empty((u.shape[0], 3, 3))

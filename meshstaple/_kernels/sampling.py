@@ -85,7 +85,7 @@ def euler_zyz(u1, u2, u3, out):
 
 
 @nb.njit(cache=True)
-def relative_rotation(mode, u1, u2, u3, bases, out, tmp1, tmp2):
+def relative_rotation(mode, u1, u2, u3, bases, out, tmp):
     """Orientation of particle 2 in particle 1's body frame.
 
     Isotropic: Haar-uniform. Pancake: both particles rest in one of their
@@ -111,11 +111,11 @@ def relative_rotation(mode, u1, u2, u3, bases, out, tmp1, tmp2):
     nb_ = bases.shape[0]
     i1 = min(int(u1 * nb_), nb_ - 1)
     i2 = min(int(u2 * nb_), nb_ - 1)
-    _yaw_base(2.0 * math.pi * u3, bases[i2], tmp2)
+    _yaw_base(2.0 * math.pi * u3, bases[i2], tmp)
     b1 = bases[i1]
     for i in range(3):
         for j in range(3):
-            out[i, j] = b1[0, i] * tmp2[0, j] + b1[1, i] * tmp2[1, j] + b1[2, i] * tmp2[2, j]
+            out[i, j] = b1[0, i] * tmp[0, j] + b1[1, i] * tmp[1, j] + b1[2, i] * tmp[2, j]
 
 
 @nb.njit(inline="always")
@@ -145,10 +145,9 @@ def rotations(key, n, ndim, offset, mode, bases):
     out = np.empty((n, 3, 3))
     for i in nb.prange(n):
         base = np.uint64(i) * np.uint64(ndim) + np.uint64(offset)
-        tmp1 = np.empty((3, 3))
-        tmp2 = np.empty((3, 3))
+        tmp = np.empty((3, 3))
         relative_rotation(mode, uniform(key, base), uniform(key, base + np.uint64(1)),
-                          uniform(key, base + np.uint64(2)), bases, out[i], tmp1, tmp2)
+                          uniform(key, base + np.uint64(2)), bases, out[i], tmp)
     return out
 
 

@@ -217,7 +217,7 @@ _D_CONTACT = 21
 
 
 @nb.njit(inline="always")
-def placement_pose(i, key, smp, rot, tmp1, tmp2):
+def placement_pose(i, key, smp, rot, tmp):
     """Stage 1: base counter c, rotation r (9-tuple, also in ``rot``) and translation t of placement i.
 
     The placement centre of particle 2 (``R centre + t``) lies on the sphere of
@@ -226,7 +226,7 @@ def placement_pose(i, key, smp, rot, tmp1, tmp2):
     c = np.uint64(i) * np.uint64(smp.layout.stride)
     relative_rotation(smp.orientation, uniform(key, c + np.uint64(ROTATION)),
                       uniform(key, c + np.uint64(ROTATION + 1)), uniform(key, c + np.uint64(ROTATION + 2)),
-                      smp.bases, rot, tmp1, tmp2)
+                      smp.bases, rot, tmp)
     px, py, pz = sphere_direction(smp.placement, uniform(key, c + np.uint64(PLACEMENT)),
                                   uniform(key, c + np.uint64(PLACEMENT + 1)))
     k = smp.centre
@@ -403,7 +403,7 @@ def _direct(i, c, key, pair, smp, director, r, tx, ty, tz, dset, contacts, ints,
 
 
 @nb.njit(cache=True)
-def sample_placement(i, key, pair, smp, director, rot, tmp1, tmp2, dset, out, contacts, ints, detail):
+def sample_placement(i, key, pair, smp, director, rot, tmp, dset, out, contacts, ints, detail):
     """Stages 1-4 of placement i.
 
     Fills its row ``out`` (:data:`COLUMNS`, all but ``trapped``), stores the
@@ -413,7 +413,7 @@ def sample_placement(i, key, pair, smp, director, rot, tmp1, tmp2, dset, out, co
     so that a new rule compiles only :func:`trap_block`. ``director``: None
     (throw weighting) or a :class:`Director`.
     """
-    c, r, tx, ty, tz = placement_pose(i, key, smp, rot, tmp1, tmp2)
+    c, r, tx, ty, tz = placement_pose(i, key, smp, rot, tmp)
     overlap = placement_overlaps(pair, r, tx, ty, tz)
     if detail is not None:
         for d in range(detail.shape[0]):
@@ -469,9 +469,9 @@ def _trap_work(pair):
 
 
 @nb.njit(inline="always")
-def _work(pair, smp):
-    """Scratch arrays of one thread: rotations."""
-    return np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+def _work():
+    """Scratch (3, 3) arrays of one thread: the rotation, the pancake yaw, the throw direction set's rotation."""
+    return np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
 
 
 def _contact_buffers(n, directions):
@@ -488,14 +488,14 @@ def stage_block(pair, smp, director, key, first, out, contacts, ints, owner, det
     ``ints``; ``owner`` gives the row of each) and returns their number.
     ``detail``: None, or ``per`` detail rows per placement. Releases the GIL.
     """
-    rot, tmp1, tmp2, dset = _work(pair, smp)
+    rot, tmp, dset = _work()
     m = 0
     for n in range(out.shape[0]):
         if detail is None:
-            k = sample_placement(first + n, key, pair, smp, director, rot, tmp1, tmp2, dset, out[n], contacts[m:],
+            k = sample_placement(first + n, key, pair, smp, director, rot, tmp, dset, out[n], contacts[m:],
                                  ints[m:], None)
         else:
-            k = sample_placement(first + n, key, pair, smp, director, rot, tmp1, tmp2, dset, out[n], contacts[m:],
+            k = sample_placement(first + n, key, pair, smp, director, rot, tmp, dset, out[n], contacts[m:],
                                  ints[m:], detail[n * per:(n + 1) * per])
         for q in range(k):
             owner[m + q] = n

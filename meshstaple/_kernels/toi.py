@@ -216,17 +216,3 @@ def capsule_impact_distances(segs1, segs2, rho, reach, rotations, translations, 
         dist[p] = chain_impact(segs1, sph1, segs2, sph2, tau2, matrix9(rotations[p]), t[0], t[1], t[2],
                                u[0], u[1], u[2], rho, reach)[0]
     return dist
-
-
-@nb.njit(cache=True, parallel=True)
-def capsule_impacts_fan(segs1, segs2, rho, reach, rotation, translation, directions):
-    """(k,) times of impact of one pose (rotation (3, 3), translation (3,)) along k unit directions."""
-    k = directions.shape[0]
-    sph1, sph2, tau2 = impact_setup(segs1, segs2, rho)
-    r = matrix9(rotation)
-    t = translation
-    dist = np.empty(k)
-    for p in nb.prange(k):
-        u = directions[p]
-        dist[p] = chain_impact(segs1, sph1, segs2, sph2, tau2, r, t[0], t[1], t[2], u[0], u[1], u[2], rho, reach)[0]
-    return dist

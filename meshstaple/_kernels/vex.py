@@ -50,8 +50,7 @@ def plain_hits(segs1, segs2, rho, radius, key, n, mode, bases):
     nblocks = (n + BLOCK - 1) // BLOCK
     for blk in nb.prange(nblocks):
         R = np.empty((3, 3))
-        t1 = np.empty((3, 3))
-        t2 = np.empty((3, 3))
+        tmp = np.empty((3, 3))
         for i in range(blk * BLOCK, min(n, (blk + 1) * BLOCK)):
             c = np.uint64(i) * np.uint64(PLAIN_DIMS)
             ux, uy, uz = unit_vector(uniform(key, c + np.uint64(3)), uniform(key, c + np.uint64(4)))
@@ -60,7 +59,7 @@ def plain_hits(segs1, segs2, rho, radius, key, n, mode, bases):
             if not near_chain(segs1, sph2, tx, ty, tz, rho):
                 continue
             relative_rotation(mode, uniform(key, c), uniform(key, c + np.uint64(1)),
-                              uniform(key, c + np.uint64(2)), bases, R, t1, t2)
+                              uniform(key, c + np.uint64(2)), bases, R, tmp)
             rot = (R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2])
             if pairs_overlap(segs1, sph1, segs2, sph2, rot, tx, ty, tz, rho):
                 hits[i] = 1
@@ -271,10 +270,9 @@ def union_samples(segs1, segs2, rho, key, n, mode, bases, mean_total):
     for i in nb.prange(n):
         c = np.uint64(i) * np.uint64(UNION_DIMS)
         R = np.empty((3, 3))
-        t1 = np.empty((3, 3))
-        t2 = np.empty((3, 3))
+        tmp = np.empty((3, 3))
         relative_rotation(mode, uniform(key, c), uniform(key, c + np.uint64(1)), uniform(key, c + np.uint64(2)),
-                          bases, R, t1, t2)
+                          bases, R, tmp)
         rot2 = np.empty(segs2.shape)
         _rotate_segments(segs2, R, rot2)
         vols = np.empty(m1 * m2)

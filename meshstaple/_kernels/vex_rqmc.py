@@ -70,8 +70,7 @@ def union_scores(segs1, segs2, rho, columns, shifts, start, count, net, mode, ba
     m2 = segs2.shape[0]
     npc = segs1.shape[0] * m2
     R = np.empty((3, 3))
-    t1 = np.empty((3, 3))
-    t2 = np.empty((3, 3))
+    tmp = np.empty((3, 3))
     sh = np.empty(POINT_DIMS, dtype=np.int64)
     rot2 = np.empty((m2, 2, 3))
     geo = np.empty((npc, 9))
@@ -84,7 +83,7 @@ def union_scores(segs1, segs2, rho, columns, shifts, start, count, net, mode, ba
             idx = np.int64(start + i)
             relative_rotation(mode, to_unit(sobol_digits(cols, shift, idx, 0)),
                               to_unit(sobol_digits(cols, shift, idx, 1)), to_unit(sobol_digits(cols, shift, idx, 2)),
-                              bases, R, t1, t2)
+                              bases, R, tmp)
             for d in range(POINT_DIMS):
                 sh[d] = sobol_digits(cols, shift, idx, ROTATION_DIMS + d)
             out[r, i] = _rotation_score(segs1, segs2, rho, R, sh, net, mean_total, rot2, geo, cum, sph)

@@ -84,14 +84,6 @@ class Links:
         g.add_edges_from(map(tuple, self.hangs))
         return g
 
-    def without(self, removed) -> "Links":
-        """The links left when the particles ``removed`` are taken out of the bundle."""
-        gone = np.asarray(sorted(removed), dtype=np.int64)
-        keep_p = ~np.isin(self.pairs, gone).any(axis=1)
-        keep_h = ~np.isin(self.hangs, gone).any(axis=1)
-        return Links(self.n, self.pairs[keep_p], self.engaged[keep_p], self.hangs[keep_h], self.min_gap,
-                     self.tool_nodes)
-
     def degrees(self) -> dict:
         """Mean degrees over the bundle's particles: engaged partners, particles it hangs from, that hang from it."""
         n = self.n

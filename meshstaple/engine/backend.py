@@ -340,8 +340,7 @@ def net_kernel_arrays(p1: Particle, p2: Particle, crossing: str = "centreline") 
     (t, 3, 3), the two early-out radii, the crossing rule
     (:data:`~meshstaple._kernels.crossings.CROSSINGS`) and the radii of the
     branches of 2 and of 1 (:func:`branch_radius`), as
-    :func:`~meshstaple._kernels.nets.net_crossing_pose` and
-    :func:`~meshstaple._kernels.nets.net_crossing_flags` take them.
+    :func:`~meshstaple._kernels.nets.net_crossing_flags` takes them.
     """
     segs1 = p1.body_segments
     segs2 = p2.body_segments

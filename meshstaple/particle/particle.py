@@ -304,10 +304,6 @@ class Particle:
         """
         return _pose(self.body_segments, rotations, translations)
 
-    def posed_net_triangles(self, rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
-        """Net triangles in a batch of rigid poses, (k, t, 3, 3) float."""
-        return _pose(self.body_net_triangles, rotations, translations)
-
     def scaled(self, factor: float) -> "Particle":
         """The same design with every length multiplied by ``factor``."""
         surface = None

@@ -45,7 +45,6 @@ from meshstaple.sweep.store import Store, unique_designs, varying
 
 __all__ = ["plot_stores", "classify", "categories", "StoreData", "heat_map", "line_figure"]
 
-MAX_SERIES = 8
 MAP_MIN_VALUES = 8
 # Sideways step between the series of a categorical axis, in category widths.
 CATEGORY_DODGE = 0.08
@@ -217,7 +216,7 @@ def _errorbars(ax, rows, x_key, output, label="", words=None, shift=0.0, **style
     ax.errorbar(x[order], v[order], yerr=s[order], marker="o", ms=3, lw=1, capsize=2, label=label or None, **style)
 
 
-def line_figure(data: StoreData, title: str, outputs: list[str], path: Path, reference: StoreData | None = None):
+def line_figure(data: StoreData, title: str, outputs: list[str], path: Path):
     """One panel per output against the swept parameter, a line per series.
 
     A non-numeric parameter (:func:`categories`) is drawn as categories: its

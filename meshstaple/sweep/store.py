@@ -65,7 +65,6 @@ FIXED_COLUMNS = (
     ("notes", "TEXT"),
     ("config", "TEXT"),
 )
-PARAMETER_SECTIONS = ("particle.", "model.", "sampling.")
 
 
 def _quote(name: str) -> str:
