@@ -40,7 +40,7 @@ class ModelSpec(Section):
                             "which rests pancaking allows (meshstaple.particle.orient)")
     packing_constant: float = key(11.5, Length(unit="1"), "C of Eqs. 2-3")
     outputs: tuple[str, ...] = key(MODEL_OUTPUTS, Choices(OUTPUTS), "what to estimate; only what these need runs "
-                                   "(all: every model output; pickup_*, the pick-up test of the pickup: "
+                                   "(default every model output; pickup_*, the pick-up test of the pickup: "
                                    "section, only when named)")
     sampling_radius: float | None = key(None, Maybe(Length()),
                                         "placement ball of the plain V_ex estimator; default the sum of "

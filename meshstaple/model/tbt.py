@@ -649,7 +649,8 @@ class ThrowBounceTangle:
         Parameters
         ----------
         particle : Particle
-            A round backbone (the capsule engine).
+            The design, on the engine :attr:`backend` picks (capsule for
+            round designs, mesh otherwise, :func:`engine_name`).
         r_ex : float
             Radius of the placement sphere [length], Eq. 4: finite and positive.
         seed : int
