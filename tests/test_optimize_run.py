@@ -1,6 +1,7 @@
 """meshstaple optimize end to end: a trial equals meshstaple run, same trials with 1 or 2 workers,
 resume after SIGKILL, the written design, the figures, the samplers."""
 
+import csv
 import json
 import math
 import os
@@ -108,6 +109,11 @@ def test_best_design_runs_and_exports(reference, tmp_path):
     assert rows[0].startswith("number,state,stage,infeasible,particle.angle,particle.leg,phi_t,phi_t_stderr")
     optimum = json.loads((out / "opt-optimum.json").read_text())
     assert optimum["winner"]["value"] == w.value and optimum["refinement"]["stop"] == report.race.stop
+    # the winner and the runner-up carry their wall time, the trials CSV's
+    wall = {row["number"]: float(row["wall_s"]) for row in csv.DictReader(rows) if row["wall_s"]}
+    for place in ("winner", "runner_up"):
+        e = optimum[place]
+        assert e["wall_s"] > 0 and e["wall_s"] == wall[str(e["trial"])], place
     for fig in ("history", "parallel", "slices", "map"):
         assert (out / f"opt-{fig}.png").stat().st_size > 10000
 

@@ -13,7 +13,9 @@ Into the output folder (``-o DIR``, default ``results/<config name>/``):
     Every trial of the store: state, stage, parameters, every output with
     its standard error and sample count, seed, samples, wall time.
 ``<name>-optimum.json``
-    The optimum, its uncertainty and how it was found.
+    The optimum, its uncertainty and how it was found; each design in it
+    (winner, runner-up, the tied, the best trial) with its seed, samples
+    and wall time, as in the trials.
 
 The figures (:mod:`meshstaple.plots.optimize`, a higher layer) are drawn
 from the store by ``meshstaple optimize`` and ``meshstaple plot``.
@@ -79,8 +81,8 @@ def optimum_dict(report) -> dict:
     """The optimum as JSON-ready data."""
     def ev(e):
         return None if e is None else {"trial": e.number, "values": e.values, "value": e.value, "stderr": e.stderr,
-                                       "n": e.n, "samples": e.samples, "seed": e.seed, "design": e.design,
-                                       "results": e.results}
+                                       "n": e.n, "samples": e.samples, "seed": e.seed, "wall_s": e.wall_s,
+                                       "design": e.design, "results": e.results}
 
     fit = report.fit
     return {
