@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import reprlib
 
-__all__ = ["InputError", "shown", "one_line", "SHOWN_CHARS"]
+__all__ = ["InputError", "shown", "one_line", "counted", "SHOWN_CHARS"]
 
 SHOWN_CHARS = 40
 _KEY_CHARS = 80
@@ -45,6 +45,11 @@ def shown(value: object, limit: int = SHOWN_CHARS) -> str:
     (:mod:`reprlib`), so the cost is bounded whatever the value's size.
     """
     return one_line(_REPR.repr(value), limit)
+
+
+def counted(n: int, noun: str) -> str:
+    """``n`` and ``noun``, plural unless ``n`` is 1: ``1 design``, ``3 designs``, ``0 designs``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 class InputError(ValueError):

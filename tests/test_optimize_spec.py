@@ -145,3 +145,14 @@ def test_shipped_optimize_configs_parse():
     assert len(load_config(folder / "barbed_staple.yaml").optimize.space) >= 5
     assert load_config(folder / "staple_4d.yaml").optimize.keys == (
         "particle.angle", "particle.leg", "particle.diameter", "particle.twist")
+
+
+def test_a_store_of_another_search_names_what_differs_in_words(tmp_path):
+    from meshstaple.optimize.study import open_study
+
+    store = tmp_path / "s.optuna.sqlite"
+    open_study(parse_config(config()), store)
+    with pytest.raises(InputError, match=r"holds another search \(its seed differs\)"):
+        open_study(parse_config({**config(), "sampling": {"seed": 99}}), store)
+    with pytest.raises(InputError, match=r"holds another search \(its base and seed differ\)"):
+        open_study(parse_config({**config(), "particle": {"diameter": 0.09}, "sampling": {"seed": 99}}), store)

@@ -136,6 +136,20 @@ def test_dry_run_counts(tmp_path, capsys):
     assert out.startswith("88 grid designs: skipped ") and "crossing_legs" in out
 
 
+def test_counts_of_one_are_singular(tmp_path, capsys):
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump({"model": {"outputs": ["v_ex"]}, "sampling": {"samples": 2000},
+                                    "sweep": {"grid": {"particle.angle": [60]}}}))
+    store = tmp_path / "s.sqlite"
+    assert main(["sweep", str(path), "--store", str(store), "--dry-run"]) == 0
+    assert capsys.readouterr().out.startswith("1 grid design: skipped none; 0 rejected by the particle factory; "
+                                              "1 to store")
+    assert main(["sweep", str(path), "--store", str(store), "--workers", "1"]) == 0
+    assert "stored 1 design in " in capsys.readouterr().out
+    assert main(["results", str(store)]) == 0
+    assert capsys.readouterr().out.startswith(f"{store}: 1 design; outputs v_ex")
+
+
 def test_a_set_grid_key_reads_as_its_dotted_key(tmp_path):
     # --set splits every dot: sweep.grid.particle.angle=[..] arrives as grid: {particle: {angle: [..]}}
     raw = {"model": {"outputs": ["v_ex", "phi"]}, "sampling": {"samples": 2000, "seed": 7},

@@ -28,7 +28,7 @@ from meshstaple.bundle.network import find_links, lifted
 from meshstaple.bundle.pour import MIN_DENSITY, Bundle, pour_bundle
 from meshstaple.bundle.tool import three_staple_tool
 from meshstaple.config.pickup import PickupSpec
-from meshstaple.errors import InputError
+from meshstaple.errors import InputError, counted
 from meshstaple.model.estimate import Estimate
 from meshstaple.particle.particle import Particle
 
@@ -112,7 +112,8 @@ class PickupResult:
             return f"{e['value']:{spec}}" + (f" ± {e['stderr']:.2g}" if e["stderr"] is not None else " (1 bundle)")
 
         return "\n".join([
-            f"picked-up fraction   {fmt(s['fraction'])}   ({len(self.bundles)} bundles of {self.bundles[0].n})",
+            f"picked-up fraction   {fmt(s['fraction'])}   "
+            f"({counted(len(self.bundles), 'bundle')} of {self.bundles[0].n})",
             f"phi (height)         {fmt(s['phi_height'])} per l^3",
             f"phi (core)           {fmt(s['phi_core'])} per l^3",
             f"mean degree engaged  {fmt(s['mean_degree']['engaged'])}",

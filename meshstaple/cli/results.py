@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from meshstaple.cli.common import print_optimum
+from meshstaple.errors import counted
 
 __all__ = ["register"]
 
@@ -15,8 +16,8 @@ def results(args) -> int:
         outputs = st.outputs()
         if args.csv:
             n = st.to_csv(args.csv)
-            print(f"wrote {args.csv}: {n} rows, {len(st.columns)} columns")
-    print(f"{args.store}: {len(rows)} designs; outputs {', '.join(outputs) or 'none'}")
+            print(f"wrote {args.csv}: {counted(n, 'row')}, {counted(len(st.columns), 'column')}")
+    print(f"{args.store}: {counted(len(rows), 'design')}; outputs {', '.join(outputs) or 'none'}")
     for key, values in varying(rows).items():
         print(f"  {key}: {len(values)} values in [{values[0]}, {values[-1]}]")
     if args.optimum:

@@ -34,6 +34,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from meshstaple.errors import counted
+
 __all__ = ["RaceOutcome", "plan_samples", "separation", "race", "SAMPLE_STEP"]
 
 SAMPLE_STEP = 10000
@@ -102,7 +104,7 @@ class RaceOutcome:
                "rounds": "all rounds done, the winner is NOT separated from the runner-up",
                "max_samples": "refine.max_samples reached, the winner is NOT separated from the runner-up",
                "budget": "the time budget ended, the winner is NOT separated from the runner-up"}[self.stop]
-        return f"refinement: {len(self.rounds)} rounds ({runs}): {why} ({gap} combined s.e.)"
+        return f"refinement: {counted(len(self.rounds), 'round')} ({runs}): {why} ({gap} combined s.e.)"
 
 
 def _rank(evals: list, sign: float) -> list:

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import yaml
 
+from meshstaple.errors import counted
 from meshstaple.optimize.refine import separation
 
 __all__ = ["describe", "write_outputs", "write_trials_csv", "optimum_dict", "json_ready"]
@@ -66,8 +67,8 @@ def describe(report) -> str:
         for key in spec.keys:
             vals = [e.values[key] for e in group]
             spread.append(f"{key} {min(vals):.5g}..{max(vals):.5g}")
-        lines.append(f"  within 2 combined s.e. of the winner: {len(report.race.tied)} other designs, spanning "
-                     + ", ".join(spread))
+        lines.append(f"  within 2 combined s.e. of the winner: {counted(len(report.race.tied), 'other design')}, "
+                     "spanning " + ", ".join(spread))
     if report.fit is not None:
         lines.append(f"  location: {report.fit.describe(obj)}")
     else:

@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from meshstaple.config import Config
-from meshstaple.errors import InputError
+from meshstaple.errors import InputError, counted
 from meshstaple.optimize.refine import RaceOutcome, race
 from meshstaple.optimize.space import Infeasible, Space
 from meshstaple.optimize.study import (TrialRecord, default_store, driver_id, make_sampler, open_study, records,
@@ -357,7 +357,7 @@ class _Refiner:
         for (values, _), d in zip(plan, designs):
             if d.key not in self.stored and d.key not in staged:
                 futures[self.pool.submit(d.config, f"{d.key}-refine")] = d
-        self.log(f"refine: {len(plan)} candidates at {', '.join(str(n) for _, n in plan)} samples per stage "
+        self.log(f"refine: {counted(len(plan), 'candidate')} at {', '.join(str(n) for _, n in plan)} samples per stage "
                  f"({len(futures)} to run, the others are in the store)")
         while futures:
             for fut in self.pool.wait(list(futures)):

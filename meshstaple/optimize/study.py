@@ -177,7 +177,8 @@ def open_study(config, path: str | Path):
             study.set_user_attr("meshstaple.name", config.name)
         elif stored != problem:
             changed = sorted(k for k in set(stored) | set(problem) if stored.get(k) != problem.get(k))
-            raise InputError("--store", f"{path} holds another search (its {', '.join(changed)} differ); "
+            differ = "differs" if len(changed) == 1 else "differ"
+            raise InputError("--store", f"{path} holds another search (its {' and '.join(changed)} {differ}); "
                                         "pass another --store or delete it")
         study.set_user_attr("meshstaple.config", json.loads(json.dumps(
             {**config.to_raw(), "optimize": _spec_raw(spec)}, default=list)))

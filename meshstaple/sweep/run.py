@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from meshstaple.config import Config
-from meshstaple.errors import InputError
+from meshstaple.errors import InputError, counted
 from meshstaple.model.outputs import PICKUP_OUTPUTS
 from meshstaple.sweep.grid import Grid, expand
 from meshstaple.sweep.store import Store, design_row
@@ -320,19 +320,20 @@ class SweepReport:
             running = "nothing to run"
         else:
             running = f"running {self.todo} on {self.executor}" if self.executor else f"{self.todo} to run (dry run)"
-        return (f"{g.total} grid designs: skipped {skipped}; {len(g.rejected)} rejected by the particle factory; "
+        return (f"{counted(g.total, 'grid design')}: skipped {skipped}; "
+                f"{len(g.rejected)} rejected by the particle factory; "
                 f"{len(g.designs)} to store, {self.already} already in {self.store}; {running}")
 
     def summary(self) -> str:
         rate = self.ran / self.wall_s if self.wall_s > 0 else 0.0
-        lines = [f"stored {self.ran} designs in {self.wall_s:.1f} s ({rate:.3g}/s); "
+        lines = [f"stored {counted(self.ran, 'design')} in {self.wall_s:.1f} s ({rate:.3g}/s); "
                  f"{self.already + self.ran if self.stored is None else self.stored} of {len(self.grid.designs)} "
                  f"in {self.store}"]
         for title, items in (("rejected by the particle factory", list(self.grid.rejected) + self.rejected),
                              ("failed", self.failed)):
             if items:
                 values, why = items[0]
-                lines.append(f"{len(items)} designs {title}; first {values}: {why.strip().splitlines()[-1]}")
+                lines.append(f"{counted(len(items), 'design')} {title}; first {values}: {why.strip().splitlines()[-1]}")
         return "\n".join(lines)
 
 
