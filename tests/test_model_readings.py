@@ -252,7 +252,7 @@ def test_euler_rotations_are_uniform_in_the_angles_not_haar():
         assert abs(c2.mean() - exact) < Z * c2.std() / math.sqrt(n)
     # exact angles: beta = pi / 2 about y, alpha = gamma = 0
     out = np.empty((3, 3))
-    ks.relative_rotation(ks.EULER, 0.0, 0.5, 0.0, bases, out, np.empty((3, 3)), np.empty((3, 3)))
+    ks.relative_rotation(ks.EULER, 0.0, 0.5, 0.0, bases, out, np.empty((3, 3)))
     np.testing.assert_allclose(out, [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], atol=1e-15)
 
 

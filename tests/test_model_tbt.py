@@ -200,7 +200,7 @@ def test_placement_centre_box_equals_centroid_for_a_symmetric_rod():
 
 
 @pytest.mark.parametrize("r_ex,rule", [(math.nan, "must be finite"), (math.inf, "must be finite"),
-                                       (-1.0, "must be positive"), (0.0, "must be positive")])
-def test_a_placement_sphere_that_is_not_finite_and_positive_is_refused(r_ex, rule):
+                                       (-1.0, r"must be in \[0, inf\]")])
+def test_a_placement_sphere_that_is_not_finite_or_negative_is_refused(r_ex, rule):
     with pytest.raises(InputError, match=f"^r_ex: {rule}"):
         base_model().run(staple(), r_ex, seed=1, budget=budget(64))

@@ -9,6 +9,7 @@ from meshstaple.config import OUTPUTS, parse_config
 from meshstaple.plots.paper import classify, load, plot_stores
 from meshstaple.sweep.grid import expand
 from meshstaple.sweep.store import Store, design_row
+from tests.test_sweep_store import shown_path
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -81,7 +82,8 @@ def test_a_single_design_makes_no_figure(tmp_path, capsys):
     assert classify(load(path).rows) == ("generic", None, [])
     assert main(["plot", str(path), "-o", str(tmp_path / "figs")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"meshstaple: error: {path}: no paper figure matches these stores") and err.count("\n") == 1
+    assert err.startswith(f"meshstaple: error: {shown_path(path)}: no paper figure matches these stores")
+    assert err.count("\n") == 1
 
 
 def test_plot_of_missing_store_exits_2(tmp_path, capsys):

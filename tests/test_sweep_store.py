@@ -116,6 +116,11 @@ def one_error_line(capsys):
     return err[0]
 
 
+def shown_path(path):
+    """The store's path as an error line names it (a long one cut in its middle)."""
+    return InputError(str(path), "").key
+
+
 def written_store(tmp_path):
     path = tmp_path / "s.sqlite"
     with Store(path) as st:
@@ -136,7 +141,7 @@ def test_foreign_schema_is_one_line_naming_the_store(tmp_path, capsys, command):
     db.close()
     assert main([a.format(p=path, d=tmp_path) for a in command]) == 2
     line = one_error_line(capsys)
-    assert f"{path}: not a meshstaple store" in line and "config_hash" in line
+    assert f"{shown_path(path)}: not a meshstaple store" in line and "config_hash" in line
 
 
 def test_corrupt_pages_are_one_line_naming_the_store(tmp_path, capsys):
@@ -145,7 +150,7 @@ def test_corrupt_pages_are_one_line_naming_the_store(tmp_path, capsys):
     data[len(data) - 4000:len(data) - 8] = bytes(range(256)) * 15 + bytes(range(232))
     path.write_bytes(bytes(data))
     assert main(["results", str(path), "--csv", str(tmp_path / "o.csv")]) == 2
-    assert f"{path}: not a meshstaple store, or a corrupt one" in one_error_line(capsys)
+    assert f"{shown_path(path)}: not a meshstaple store, or a corrupt one" in one_error_line(capsys)
 
 
 def test_folders_where_files_go(tmp_path, capsys):

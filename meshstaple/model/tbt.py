@@ -71,7 +71,8 @@ ORIENTATIONS = ("isotropic", "pancake", "euler")
 PLACEMENTS = {"area": AREA, "polar": POLAR}
 CENTRES = ("centroid", "box", "crown", "vertex_mean")
 THROW_LIMITS = ("none", "r_ex")
-R_EX = Real(0.0, open_lo=True)  # the placement sphere's radius
+# The placement sphere's radius: 0 where V_ex's estimate is 0 (a run of a few samples, all missed), as it is.
+R_EX = Real(0.0)
 
 
 def _choice(key: str, value: str, options) -> str:
@@ -619,7 +620,7 @@ class ThrowBounceTangle:
         What :func:`meshstaple._kernels.tbt.tbt_samples` takes before the
         chunk key and size; ``outputs`` decides which stages run;
         ``build_progress(done, total)`` follows the pair's build (:meth:`pair`).
-        ``r_ex`` must be finite and positive (:class:`InputError` keyed ``r_ex``).
+        ``r_ex`` must be finite and not negative (:class:`InputError` keyed ``r_ex``).
         """
         r_ex = R_EX("r_ex", r_ex)
         pair = self.pair(particle, build_progress)
@@ -652,7 +653,8 @@ class ThrowBounceTangle:
             The design, on the engine :attr:`backend` picks (capsule for
             round designs, mesh otherwise, :func:`engine_name`).
         r_ex : float
-            Radius of the placement sphere [length], Eq. 4: finite and positive.
+            Radius of the placement sphere [length], Eq. 4: finite and not negative
+            (0 where the V_ex estimate is 0, from a run of a few samples).
         seed : int
         budget : Budget
             ``samples`` counts placements, accepted or not. A target leaves
@@ -672,7 +674,7 @@ class ThrowBounceTangle:
         Raises
         ------
         InputError
-            ``r_ex`` not finite or not positive; the rules of :meth:`pair`.
+            ``r_ex`` not finite or negative; the rules of :meth:`pair`.
         """
         args = self.kernel_arguments(particle, r_ex, outputs, build_progress)
         wanted = [o for o in TBT_OUTPUTS if o in outputs or (o == "p_t" and "phi_t" in outputs)]
