@@ -114,6 +114,17 @@ def test_a_key_the_run_does_not_read_is_a_note_in_the_table_and_the_json(tmp_pat
     assert note in result["notes"] and result["extra"]["sampling_radius"] is None
 
 
+def test_an_undefined_error_reads_undefined_in_the_table_with_its_note(capsys):
+    argv = ["run", str(STANDARD), "--set", "model.outputs=[v_ex, phi]", "--set", "sampling.samples=1",
+            "--set", "sampling.estimator=plain"]
+    assert main(argv) == 0
+    table = capsys.readouterr().out.splitlines()
+    v_ex = next(ln for ln in table if ln.startswith("v_ex ")).split()
+    assert v_ex[2] == "undefined"  # one sample has no spread
+    assert not any(w in ("nan", "inf", "-inf") for ln in table if not ln.startswith("note:") for w in ln.split()[2:])
+    assert any(ln.startswith("note: v_ex is given without a standard error") for ln in table)
+
+
 def test_convergence_segments_without_the_mesh_backend_is_refused(capsys):
     code, err = run_cli(["convergence", str(STANDARD), "--segments", "8"], capsys)
     assert code == 2 and err.count("\n") == 1

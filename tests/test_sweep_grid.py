@@ -81,11 +81,17 @@ def test_no_sweep_section():
         expand(parse_config({"particle": {"angle": 60}}))
 
 
+def test_one_linspace_point_is_its_start_when_start_is_stop():
+    grid = expand(sweep_config({"particle.angle": {"linspace": [60, 60, 1]}}))
+    assert grid.total == 1 and grid.designs[0].config.particle.angle == 60.0
+
+
 BAD_SPECS = [
     ({"particle.angel": [60]}, None, "sweep.grid.particle.angel"),
     ({"sampling.samples": [10]}, None, "sweep.grid.sampling.samples"),
     ({"particle.angle": {"linspace": [20, 120]}}, None, "sweep.grid.particle.angle.linspace"),
     ({"particle.angle": {"linspace": [20, 120, 0]}}, None, "sweep.grid.particle.angle.linspace[2]"),
+    ({"particle.angle": {"linspace": [20, 120, 1]}}, None, "sweep.grid.particle.angle.linspace[2]"),
     ({"particle.angle": {"linspace": ["a", 120, 3]}}, None, "sweep.grid.particle.angle.linspace[0]"),
     ({"particle.angle": {"range": [20, 120, 3]}}, None, "sweep.grid.particle.angle"),
     ({"particle.angle": []}, None, "sweep.grid.particle.angle"),

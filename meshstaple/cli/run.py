@@ -20,8 +20,9 @@ def format_table(name: str, result) -> str:
         if math.isnan(est.value):
             lines.append(f"{key:<8} {'undefined':>14}")
             continue
+        stderr = f"{est.stderr:.2g}" if math.isfinite(est.stderr) else "undefined"  # a note says why
         rse = f"{100 * est.rse:.3f}%" if math.isfinite(est.rse) else "-"
-        lines.append(f"{key:<8} {est.value:>14.6g} {est.stderr:>11.2g} {rse:>9}")
+        lines.append(f"{key:<8} {est.value:>14.6g} {stderr:>11} {rse:>9}")
     lines.append(f"samples {result.samples}  wall {result.wall_s:.2f} s")
     for stage, st in result.stages.items():
         lines.append(f"  {stage}: {st.samples} samples in {st.wall_s:.2f} s ({st.rate:.3g}/s), stopped on {st.stop}")

@@ -83,6 +83,9 @@ def _axis(gkey: str, spec):
             raise InputError(f"{gkey}.linspace", f"expected [start, stop, count], got {shown(ls)}")
         a, b = Real()(f"{gkey}.linspace[0]", ls[0]), Real()(f"{gkey}.linspace[1]", ls[1])
         n = Count(1, MAX_DESIGNS, "grid points of a sweep")(f"{gkey}.linspace[2]", ls[2])
+        if n == 1 and a != b:
+            raise InputError(f"{gkey}.linspace[2]", f"1 grid point cannot span {shown(a)} to {shown(b)}: "
+                                                   "give a count of at least 2, or start = stop")
         return n, lambda: tuple(a + (b - a) * i / (n - 1) for i in range(n)) if n > 1 else (a,)
     if isinstance(spec, list) and spec:
         return len(spec), lambda: tuple(spec)
