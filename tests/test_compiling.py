@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numba
@@ -30,6 +31,22 @@ def test_announcer_speaks_once_at_the_first_compile():
         event.unregister("numba:compile", listener)
 
 
+def test_announcer_sums_each_outermost_compile_once():
+    listener = _Announcer(lambda: None)
+    event.register("numba:compile", listener)
+    try:
+        h = numba.njit(lambda x: x + 1)
+        g = numba.njit(lambda x: h(x) * 2)
+        t0 = time.perf_counter()
+        assert g(1) == 4  # compiles g, and h inside g's compile
+        wall = time.perf_counter() - t0
+        assert listener.depth == 0
+        # h's compile lies inside g's: counted twice, the sum would exceed the call's wall time
+        assert 0 < listener.seconds <= wall
+    finally:
+        event.unregister("numba:compile", listener)
+
+
 # A V_ex-only run in a fresh process: which kernels exist afterwards, and was the line printed exactly
 # when numba compiled something (cold or warm cache, whichever the suite left)?
 _VEX_ONLY = """
@@ -42,8 +59,8 @@ class Count(event.Listener):
     def on_end(self, ev): pass
 event.register("numba:compile", Count())
 from meshstaple.cli import main
-err = io.StringIO()
-with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+err, table = io.StringIO(), io.StringIO()
+with contextlib.redirect_stderr(err), contextlib.redirect_stdout(table):
     code = main(["run", sys.argv[1], "--set", "model.outputs=[v_ex, phi]", "--set", "sampling.samples=4096"])
 import importlib
 compiled = []
@@ -52,7 +69,8 @@ for name in ("tbt", "traps", "bounces", "toi", "nets", "crossings"):
     for attr, obj in vars(mod).items():
         if isinstance(obj, CPUDispatcher) and obj.signatures and obj.py_func.__module__ == mod.__name__:
             compiled.append(name + "." + attr)
-print(json.dumps({"code": code, "stderr": err.getvalue(), "compiles": len(compiles), "tbt_compiled": compiled}))
+print(json.dumps({"code": code, "stderr": err.getvalue(), "table": table.getvalue(), "compiles": len(compiles),
+                  "tbt_compiled": compiled}))
 """
 
 
@@ -64,4 +82,6 @@ def test_vex_alone_compiles_no_tbt_kernel_and_announces_exactly_its_compiles():
     assert res["tbt_compiled"] == []
     lines = [ln for ln in res["stderr"].splitlines() if MESSAGE in ln]
     assert len(lines) == (1 if res["compiles"] else 0)
+    # the table says how much of the wall time went to compiling, exactly when there was a compile
+    assert ("of which compiling kernels" in res["table"]) == bool(res["compiles"])
 
