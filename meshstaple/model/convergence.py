@@ -30,12 +30,11 @@ __all__ = ["Curve", "ConvergenceReport", "convergence_report", "exact_v_ex"]
 
 @dataclass
 class Curve:
-    """One traced run from ``seed``: (seconds, value, stderr, samples) after each chunk."""
+    """One traced run: (seconds, value, stderr, samples) after each chunk."""
 
     estimator: str
     backend: str
     segments: int | None
-    seed: int | None = None
     times: list = field(default_factory=list)
     values: list = field(default_factory=list)
     stderrs: list = field(default_factory=list)
@@ -90,7 +89,7 @@ class ConvergenceReport:
             fom = 1.0 / (rse * rse * t) if rse > 0 and t > 0 else math.inf
             bias = self.mesh_bias(c)
             bias_text = "" if bias is None else f"{bias:+.2e}"
-            lines.append(f"{c.label:<24} {c.seed!s:>6} {t:>8.2f} {n:>10} {v:>12.6g} {s:>10.2g} {rse:>9.2e} "
+            lines.append(f"{c.label:<24} {self.seed!s:>6} {t:>8.2f} {n:>10} {v:>12.6g} {s:>10.2g} {rse:>9.2e} "
                          f"{abs(v - target):>10.2g} {fom:>10.3g} {bias_text:>10}")
         lines.append("mesh bias: mesh minus capsule plain estimate on the same placements (common random numbers)")
         return "\n".join(lines)
@@ -105,7 +104,7 @@ class ConvergenceReport:
             "reference": self.reference,
             "reference_label": self.reference_label,
             "curves": [
-                {"estimator": c.estimator, "backend": c.backend, "segments": c.segments, "seed": c.seed,
+                {"estimator": c.estimator, "backend": c.backend, "segments": c.segments, "seed": self.seed,
                  "wall_s": c.times, "value": c.values, "stderr": c.stderrs, "samples": c.samples,
                  "mesh_bias": self.mesh_bias(c)}
                 for c in self.curves
@@ -157,7 +156,7 @@ def convergence_report(
         raise InputError("--backends", "no estimator and backend combination applies to this particle")
     curves = []
     for est, backend, n in combos:
-        curve = Curve(est, backend, n, seed=sampling.seed)
+        curve = Curve(est, backend, n)
 
         def observe(e, t, c=curve):
             c.times.append(t)
