@@ -120,8 +120,8 @@ def _unused_notes(config: Config, vex, particle: Particle) -> list[str]:
            "section": "round" if particle.is_round else "not round"}
     notes = config.model.unused(run) + config.sampling.unused(run)
     sampling = config.sampling
-    floor = sampling.scrambles * sampling.rotation_points
-    if vex.estimator == "rqmc" and sampling.samples < floor:
+    if vex.estimator == "rqmc" and vex.stats.samples > sampling.samples:  # the floor of run_scrambles
+        floor = sampling.scrambles * sampling.rotation_points
         notes.append(f"sampling.samples: {sampling.samples} is below the rqmc estimator's smallest run, one "
                      f"rotation per scramble (R x P = {sampling.scrambles} x {sampling.rotation_points} = {floor}, "
                      f"sampling.scrambles x sampling.rotation_points); V_ex drew {vex.stats.samples} samples")
