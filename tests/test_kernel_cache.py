@@ -83,3 +83,31 @@ def test_a_changed_callee_in_another_file_recompiles_its_cached_caller(tmp_path)
     assert list((pkg / "__pycache__").glob("a.f-*.nbi"))  # f was cached
     assert run(2) == 30  # a.py unchanged, its cache entry stale all the same
     assert run(2) == 30
+
+
+def test_a_kernel_that_cannot_be_cached_warns_instead_of_failing(tmp_path):
+    # numba's "cannot cache" warning reads the locator's file; the stamped locator once lacked it
+    # (an internal error on any uncachable kernel, e.g. under NUMBA_OPT=0)
+    package = tmp_path / "pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "k.py").write_text(textwrap.dedent("""
+        import numba as nb
+        import numpy as np
+
+        from meshstaple._kernels.cache import stamp_package
+        from pathlib import Path
+
+        stamp_package(Path(__file__).parent)
+        TABLE = np.arange(2_000_000.0)  # a large global array: numba refuses to cache the kernel
+
+        @nb.njit(cache=True)
+        def f(i):
+            return TABLE[i]
+    """))
+    code = ("import warnings\nwarnings.simplefilter('error')\nimport pkg.k\n"
+            "try:\n    pkg.k.f(3)\nexcept Warning as w:\n    print('warned', type(w).__name__)\n")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), PYTHONPATH=str(tmp_path))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "warned NumbaWarning"

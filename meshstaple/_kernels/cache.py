@@ -52,6 +52,8 @@ def stamp_package(package: Path) -> None:
 
         def __init__(self, usual: caching._CacheLocator):
             self._usual = usual
+            # numba's warning that a function cannot be cached names its file through the locator
+            self._py_file = usual._py_file
 
         def ensure_cache_path(self) -> None:
             self._usual.ensure_cache_path()
