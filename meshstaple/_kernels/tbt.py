@@ -24,7 +24,10 @@ estimator are shared.
 
 The particle's arrays come grouped (:class:`Body`, :class:`Pair`), the
 options too (:class:`Sampling`), and the random numbers of each placement
-follow one layout (:func:`counter_layout`). :func:`tbt_samples` returns one
+follow one layout (:func:`counter_layout`). The entry kernels take the
+groups as tuples and hand them to the stages by reference
+(:func:`~meshstaple._kernels.shared.by_reference`), which keeps compiling
+them cheap. :func:`tbt_samples` returns one
 row per placement with the columns :data:`COLUMNS`; :func:`tbt_detail`
 returns the same rows and, per followed throw, the sampled pose, direction,
 contact, normal, bounce and outcome (:data:`DETAIL`).
@@ -41,14 +44,15 @@ from meshstaple._kernels import capsules, meshes  # noqa: F401  (the engines' re
 from meshstaple._kernels.bounces import bounce_direction
 from meshstaple._kernels.engines import contact_frame, pair_contact, pair_engagement, pair_overlaps, pair_work
 from meshstaple._kernels.overlap import matrix9
+from meshstaple._kernels.shared import by_reference, share
 from meshstaple._kernels.sampling import haar_rotation, relative_rotation, sphere_direction, uniform, unit_vector
 from meshstaple._kernels.threads import run_ranges
 from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
     "Body", "Pair", "Layout", "Director", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
-    "director_layout", "stage_block", "trap_block", "tbt_samples", "tbt_detail", "overlaps_at", "throw_distances",
-    "engaged_at", "traps_at",
+    "director_layout", "stage_block", "trap_block", "tbt_samples", "tbt_detail", "overlaps_at",
+    "throw_distances", "engaged_at", "traps_at",
 ]
 
 BLOCK = 64
@@ -56,6 +60,7 @@ BLOCK = 64
 # -- grouped inputs ------------------------------------------------------------------
 
 
+@share
 class Body(NamedTuple):
     """One particle's body-frame arrays.
 
@@ -79,6 +84,7 @@ class Body(NamedTuple):
     bounding: float
 
 
+@share
 class Pair(NamedTuple):
     """Two bodies and what their pair tests share.
 
@@ -165,6 +171,7 @@ def director_layout(directions: int, draws: int) -> Director:
 WEIGHTINGS = ("throw", "placement")
 
 
+@share
 class Sampling(NamedTuple):
     """Options of the sampler.
 
@@ -480,14 +487,9 @@ def _contact_buffers(n, directions):
     return np.empty((m, _C_WIDTH)), np.empty((m, 4), dtype=np.int64), np.empty(m, dtype=np.int64)
 
 
-@nb.njit(cache=True, nogil=True)
-def stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per):
-    """Stages 1-4 of placements first .. first + len(out) - 1; the rows ``out`` but their ``trapped``.
-
-    Stores the engaged contacts that wait for a bounce (``contacts``,
-    ``ints``; ``owner`` gives the row of each) and returns their number.
-    ``detail``: None, or ``per`` detail rows per placement. Releases the GIL.
-    """
+@nb.njit(cache=True)
+def _stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per):
+    """:func:`stage_block` on the pair and sampling options by reference."""
     rot, tmp, dset = _work()
     m = 0
     for n in range(out.shape[0]):
@@ -503,12 +505,9 @@ def stage_block(pair, smp, director, key, first, out, contacts, ints, owner, det
     return m
 
 
-@nb.njit(cache=True, nogil=True)
-def trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
-    """Stage 5 of the m stored contacts of :func:`stage_block`: fills the ``trapped`` column. Releases the GIL.
-
-    The only kernel compiled anew for another bounce or trap rule.
-    """
+@nb.njit(cache=True)
+def _trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
+    """:func:`trap_block` on the pair and sampling options by reference."""
     los, his, start = _trap_work(pair)
     for k in range(m):
         n = owner[k]
@@ -524,6 +523,30 @@ def trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, int
         K = smp.directions.shape[0]
         for n in range(out.shape[0]):
             out[n, TRAPPED] = out[n, TRAPPED] / K
+
+
+@nb.njit(cache=True, nogil=True)
+def stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per):
+    """Stages 1-4 of placements first .. first + len(out) - 1; the rows ``out`` but their ``trapped``.
+
+    Stores the engaged contacts that wait for a bounce (``contacts``,
+    ``ints``; ``owner`` gives the row of each) and returns their number.
+    ``detail``: None, or ``per`` detail rows per placement. Releases the GIL.
+    The stages read ``pair`` and ``smp`` by reference
+    (:func:`~meshstaple._kernels.shared.by_reference`).
+    """
+    return _stage_block(by_reference(pair), by_reference(smp), director, key, first, out, contacts, ints, owner, detail, per)
+
+
+@nb.njit(cache=True, nogil=True)
+def trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
+    """Stage 5 of the m stored contacts of :func:`stage_block`: fills the ``trapped`` column. Releases the GIL.
+
+    The only kernel compiled anew for another bounce or trap rule; it reads
+    ``pair`` and ``smp`` by reference, as :func:`stage_block` does.
+    """
+    _trap_block(by_reference(pair), by_reference(smp), director, bounce, trap, key, first, out, contacts, ints, owner, m, detail,
+                per)
 
 
 def _run_block(pair, smp, director, bounce, trap, key, first, out, detail, per):
@@ -562,15 +585,17 @@ def tbt_detail(pair, smp, director, bounce, trap, key, first, n):
 
 
 @nb.njit(cache=True)
-def overlaps_at(pair, rotation, translation):
+def overlaps_at(pair_tuple, rotation, translation):
     """Stage 2 at one pose, rotation (3, 3) and translation (3,)."""
+    pair = by_reference(pair_tuple)
     t = translation
     return placement_overlaps(pair, matrix9(rotation), t[0], t[1], t[2])
 
 
 @nb.njit(cache=True)
-def throw_distances(pair, rotation, translation, directions, limit):
+def throw_distances(pair_tuple, rotation, translation, directions, limit):
     """Stage 3 at one pose: (K,) distance to contact per unit direction (inf on a miss)."""
+    pair = by_reference(pair_tuple)
     r = matrix9(rotation)
     t = translation
     out = np.empty(directions.shape[0])
@@ -581,16 +606,18 @@ def throw_distances(pair, rotation, translation, directions, limit):
 
 
 @nb.njit(cache=True)
-def engaged_at(pair, rotation, translation):
+def engaged_at(pair_tuple, rotation, translation):
     """Stage 4 at one pose: (engaged, segment of 2, triangle of 1) of the first forward crossing."""
+    pair = by_reference(pair_tuple)
     t = translation
     fs, ft, fa, ok = engagement(pair, matrix9(rotation), t[0], t[1], t[2])
     return ok, fs, ft
 
 
 @nb.njit(cache=True)
-def traps_at(pair, trap, rotation, translation, bounce_dirs):
+def traps_at(pair_tuple, trap, rotation, translation, bounce_dirs):
     """Stage 5 at one engaged pose: (B,) bool, does each bounce direction trap? All False if not engaged."""
+    pair = by_reference(pair_tuple)
     out = np.zeros(bounce_dirs.shape[0], dtype=np.bool_)
     r = matrix9(rotation)
     t = translation
