@@ -1,24 +1,34 @@
 """Where the first run's compile time goes, beside the yardstick measured in the same run.
 
-``meshstaple run configs/standard_staple.yaml`` (the full model, 4096
-samples) in a fresh process with an empty numba cache and one numba thread,
-so that every compile happens in the main thread, one after another. The
-child records
+Two measurements of ``meshstaple run configs/standard_staple.yaml`` in a
+fresh process with an empty numba cache:
 
-* numba's ``numba:compile`` events: each compiled function and signature,
-  with the time spent in the function itself (its callees' compiles, which
-  start inside it, taken out);
-* the time spent in LLVM, by wrapping numba's code-library steps: adding a
-  function's IR to its library (printing, parsing and verifying the IR text,
-  then the per-function passes) and finalising a library (linking the
-  callees' modules in, the module passes, machine code);
-* the size of the LLVM IR text numba generates, functions and wrappers
-  (CPython and C entry points) apart.
+1. **As a user gets it** (the target of issue 12): the default config
+   (200,000 samples of each stage), the default threads, both cores. On a
+   first run a helper process compiles the TBT placement stages while the
+   run compiles and runs V_ex and compiles the trap stage
+   (:mod:`meshstaple.model.aside`). Wall time, CPU of the run and its
+   helper, and the run table's ``of which compiling kernels`` line.
+2. **The breakdown, on one core** (the process pinned to one CPU, so that no
+   helper starts and every compile happens in one process, one after
+   another, with one numba thread), the full model at 4096 samples. The
+   child records
 
-What is left of the compile time after LLVM is numba's own front end
-(bytecode analysis, type inference, inlining, lowering to LLVM IR), which is
-Python code. The wrappers are measurement only: they read numba's internal
-``CPUCodeLibrary`` methods of numba 0.68 and change nothing they wrap.
+   * numba's ``numba:compile`` events: each compiled function and signature,
+     with the time spent in the function itself (its callees' compiles,
+     which start inside it, taken out);
+   * the time spent in LLVM, by wrapping numba's code-library steps: adding
+     a function's IR to its library (printing, parsing and verifying the IR
+     text, then the per-function passes) and finalising a library (linking
+     the callees' modules in, the module passes, machine code);
+   * the size of the LLVM IR text numba generates, functions and wrappers
+     (CPython and C entry points) apart.
+
+   What is left of the compile time after LLVM is numba's own front end
+   (bytecode analysis, type inference, inlining, lowering to LLVM IR),
+   which is Python code. The wrappers are measurement only: they read
+   numba's internal ``CPUCodeLibrary`` methods of numba 0.68 and change
+   nothing they wrap.
 
     python benchmarks/compilation.py [--top N]
 """
@@ -32,6 +42,7 @@ import resource
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numba
@@ -45,8 +56,9 @@ LLVM_STEPS = ("add IR (print, parse, verify, function passes)", "  of which func
               "  of which machine code")
 
 CHILD = r'''
-import json, sys, time
+import json, os, sys, time
 from collections import defaultdict
+os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core: no compile helper, one compile at a time
 from numba.core import codegen, event
 
 compiles = []     # (function, signature, own s)
@@ -124,6 +136,21 @@ def first_run() -> tuple[dict, float]:
     return json.loads(line.removeprefix("BREAKDOWN ")), cpu
 
 
+def as_installed() -> tuple[float, float, str]:
+    """A first run of the default config as a user runs it: (wall, CPU of the run and its helper, compile line)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        out = subprocess.run([sys.executable, "-m", "meshstaple", "run", str(ROOT / "configs/standard_staple.yaml")],
+                             env=env, check=True, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    line = next((ln.strip() for ln in out.stdout.splitlines() if "of which compiling kernels" in ln), "none")
+    return wall, cpu, line
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--top", type=int, default=12, help="functions to list by own compile time")
@@ -131,11 +158,16 @@ def main() -> None:
     yardstick_time()  # compile
     print(f"machine: {os.cpu_count()} cores, numba {numba.__version__}; load average (1/5/15 min) at start "
           f"{load()}")
+    (user_wall, user_cpu, line), _, user_ref = bracketed(as_installed)
+    print(f"\nFirst run of configs/standard_staple.yaml as installed (200,000 samples per stage, both cores, "
+          f"empty cache): {user_wall:.1f} s wall, {user_cpu:.1f} s CPU in the run and its compile helper; "
+          f"yardstick {user_ref:.3f} s in the same run, run / t_yard = {user_wall / user_ref:.1f}; the table's "
+          f"line: '{line}'")
     (rec, cpu), wall, ref = bracketed(first_run)
     own = sum(c[2] for c in rec["compiles"])
     names = {c[0] for c in rec["compiles"]}
-    print(f"\nFirst run of configs/standard_staple.yaml (full model, 4096 samples), empty numba cache, one "
-          f"thread: {rec['wall']:.1f} s wall in the run, {cpu:.1f} s CPU in the process; yardstick "
+    print(f"\nThe breakdown: first run of configs/standard_staple.yaml (full model, 4096 samples), empty numba "
+          f"cache, one core, one thread: {rec['wall']:.1f} s wall in the run, {cpu:.1f} s CPU in the process; yardstick "
           f"{ref:.3f} s in the same run, run / t_yard = {rec['wall'] / ref:.1f}\n")
     print(f"numba compiled {len(names)} functions {len(rec['compiles'])} times, {own:.1f} s in all.\n")
     print("| where | s | share of the compile time |")

@@ -10,6 +10,7 @@ import numba
 from numba.core import event
 
 from meshstaple._kernels.compiling import MESSAGE, _Announcer
+from tests.compile_log import RECORD_COMPILES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -49,15 +50,8 @@ def test_announcer_sums_each_outermost_compile_once():
 
 # A V_ex-only run in a fresh process: which kernels exist afterwards, and was the line printed exactly
 # when numba compiled something (cold or warm cache, whichever the suite left)?
-_VEX_ONLY = """
-import contextlib, io, json, sys
-from numba.core import event
+_VEX_ONLY = RECORD_COMPILES + """
 from numba.core.registry import CPUDispatcher
-compiles = []
-class Count(event.Listener):
-    def on_start(self, ev): compiles.append(ev.data["dispatcher"].py_func.__qualname__)
-    def on_end(self, ev): pass
-event.register("numba:compile", Count())
 from meshstaple.cli import main
 err, table = io.StringIO(), io.StringIO()
 with contextlib.redirect_stderr(err), contextlib.redirect_stdout(table):

@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 from numba.core import event
 
-__all__ = ["MESSAGE", "announce_compiles", "compile_seconds"]
+__all__ = ["MESSAGE", "announce_compiles", "compile_seconds", "count_waiting"]
 
 MESSAGE = "compiling kernels, first run only"
 
@@ -67,3 +67,9 @@ def announce_compiles(say: Callable[[], None]) -> None:
 def compile_seconds() -> float:
     """Wall time spent compiling kernels in this process since :func:`announce_compiles` (0 before it)."""
     return _installed[0].seconds if _installed else 0.0
+
+
+def count_waiting(seconds: float) -> None:
+    """Count ``seconds`` spent waiting for kernels another process compiles (:mod:`meshstaple.model.aside`)."""
+    if _installed:
+        _installed[0].seconds += seconds

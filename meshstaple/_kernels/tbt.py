@@ -51,8 +51,8 @@ from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
     "Body", "Pair", "Layout", "Director", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
-    "director_layout", "stage_block", "trap_block", "tbt_samples", "tbt_detail", "overlaps_at",
-    "throw_distances", "engaged_at", "traps_at",
+    "director_layout", "stage_block", "trap_block", "STAGES", "compile_stages", "tbt_samples", "tbt_detail",
+    "overlaps_at", "throw_distances", "engaged_at", "traps_at",
 ]
 
 BLOCK = 64
@@ -554,6 +554,26 @@ def _run_block(pair, smp, director, bounce, trap, key, first, out, detail, per):
     m = stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per)
     if smp.need_bounce:  # without it the trap stage is neither run nor compiled
         trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per)
+
+
+STAGES = ("placement", "trap")
+
+
+def compile_stages(pair, smp, director, bounce, trap, stages=STAGES):
+    """Compile (or load from the cache) the kernels :func:`tbt_samples` runs, without running a placement.
+
+    ``stages``: ``placement`` (:func:`stage_block`, stages 1-4) and/or
+    ``trap`` (:func:`trap_block`, stage 5, only where ``smp.need_bounce``);
+    the arguments are those of :func:`tbt_samples`, so the kernels are the
+    ones its run will call.
+    """
+    out = np.zeros((0, len(COLUMNS)))
+    contacts, ints, owner = _contact_buffers(0, smp.directions.shape[0])
+    key = np.uint64(0)
+    if "placement" in stages:
+        stage_block(pair, smp, director, key, 0, out, contacts, ints, owner, None, 0)
+    if "trap" in stages and smp.need_bounce:
+        trap_block(pair, smp, director, bounce, trap, key, 0, out, contacts, ints, owner, 0, None, 0)
 
 
 def tbt_samples(pair, smp, director, bounce, trap, key, n):

@@ -182,12 +182,28 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
         raise InputError("model.outputs", f"{picked[0]} is made by the pick-up test: meshstaple pickup, or a "
                                           "meshstaple sweep")
     stages = needed_stages(outputs)
-    budget = Budget(sampling.samples, sampling.target_rse, sampling.time_budget, sampling.chunk)
-    notes = []
+    helper = None
     if stages["throw"]:
+        from meshstaple.model.aside import CompileAside
         from meshstaple.model.tbt import ThrowBounceTangle
 
-        ThrowBounceTangle.from_spec(model, sampling).check(particle)  # bad readings fail before V_ex runs
+        tbt = ThrowBounceTangle.from_spec(model, sampling)
+        tbt.check(particle)  # bad readings fail before V_ex runs
+        # on a first run, a second process compiles the placement stages while V_ex compiles and runs here
+        helper = CompileAside(tbt.compile, particle, outputs, ("placement",))
+    try:
+        return _run_stages(particle, config, stages, helper, t0, progress)
+    finally:
+        if helper is not None:
+            helper.close()
+
+
+def _run_stages(particle: Particle, config: Config, stages: dict, helper, t0: float, progress) -> RunResult:
+    """The stages of :func:`run_particle` (its checks done; ``t0``: its start, for the wall time)."""
+    model, sampling = config.model, config.sampling
+    outputs = model.outputs
+    budget = Budget(sampling.samples, sampling.target_rse, sampling.time_budget, sampling.chunk)
+    notes = []
     vex_model = ExcludedVolume(
         estimator=sampling.estimator,
         orientation=model.orientation,
@@ -230,6 +246,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
             outputs=outputs,
             progress=_stage_progress(progress, "tbt", tbt_budget),
             build_progress=build_progress,
+            helper=helper,
         )
         values.update(res.probabilities)
         if "phi_t" in outputs:

@@ -48,6 +48,7 @@ from meshstaple._kernels.traps import TRAPS
 from meshstaple.engine.backend import BACKENDS, live_net_triangles, named_rule, net_kernel_arrays
 from meshstaple.errors import InputError
 from meshstaple.model.estimate import Estimate, RunStats
+from meshstaple.model.aside import CompileAside
 from meshstaple.model.excluded_volume import orientation_bases
 from meshstaple.model.montecarlo import Accumulator, Budget, run_chunks
 from meshstaple.model.outputs import REGISTRY, TBT_OUTPUTS, needed_stages
@@ -634,6 +635,15 @@ class ThrowBounceTangle:
         director = kt.director_layout(self.directions, DIRECTOR_DRAWS) if self.weighting == "placement" else None
         return pair, smp, director, bounce_params, named_rule(TRAPS, self.trap).params()
 
+    def compile(self, particle: Particle, outputs: tuple[str, ...] = ("p_v", "p_e", "p_et", "p_t"),
+                stages: tuple[str, ...] = kt.STAGES) -> None:
+        """Compile (or load from the cache) the kernels :meth:`run` calls for ``outputs``, running none.
+
+        ``stages``: of :data:`meshstaple._kernels.tbt.STAGES`. The job of a
+        first run's helper process (:mod:`meshstaple.model.aside`).
+        """
+        kt.compile_stages(*self.kernel_arguments(particle, 1.0, outputs), stages=stages)
+
     def run(
         self,
         particle: Particle,
@@ -644,6 +654,7 @@ class ThrowBounceTangle:
         outputs: tuple[str, ...] = ("p_v", "p_e", "p_et", "p_t"),
         progress=None,
         build_progress=None,
+        helper: CompileAside | None = None,
     ) -> TBTResult:
         """Estimate the requested probabilities of Eqs. 5-8.
 
@@ -670,6 +681,12 @@ class ThrowBounceTangle:
         build_progress : callable, optional
             ``build_progress(done, total)`` in triangles while a mesh pair is
             built (:func:`mesh_pair`), before the first chunk.
+        helper : CompileAside, optional
+            A helper process armed to compile the placement stages
+            (``helper=CompileAside(model.compile, particle, outputs,
+            ("placement",))``): this process compiles the trap stage, then
+            waits for it, so that on a first run the two stages compile on two
+            cores. No effect on the numbers.
 
         Raises
         ------
@@ -679,8 +696,12 @@ class ThrowBounceTangle:
         args = self.kernel_arguments(particle, r_ex, outputs, build_progress)
         wanted = [o for o in TBT_OUTPUTS if o in outputs or (o == "p_t" and "phi_t" in outputs)]
         wanted = [o for o in wanted if REGISTRY[o].ratios]
+        waiting = [helper] if helper is not None else []
 
         def kernel(key, n):
+            if waiting:  # the first chunk, where compiling is counted: the trap stage here, then the helper's
+                kt.compile_stages(*args, stages=("trap",))  # a compile here starts the helper, if none started
+                waiting.pop().wait()
             return kt.tbt_samples(*args, key, n)
 
         def estimates(acc):

@@ -1,0 +1,79 @@
+"""A first run's compile on two cores (meshstaple.model.aside): the helper starts exactly when a compile does."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+
+from meshstaple.model import aside
+from meshstaple.model.aside import CompileAside
+from tests.compile_log import RECORD_COMPILES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _touch(path):
+    Path(path).write_text("done")
+
+
+def test_no_compile_starts_no_helper(tmp_path):
+    helper = CompileAside(_touch, str(tmp_path / "mark"))
+    assert helper.wait() == 0.0
+    assert not helper.started
+    assert not (tmp_path / "mark").exists()
+
+
+def test_the_first_compile_starts_the_helper_and_wait_joins_it(tmp_path):
+    helper = CompileAside(_touch, str(tmp_path / "mark"))
+    assert numba.njit(lambda x: x + 3)(1) == 4  # a compile
+    assert helper.started
+    helper.wait()
+    assert (tmp_path / "mark").read_text() == "done"
+    assert not helper.started  # joined
+    numba.njit(lambda x: x + 4)(1)  # disarmed: a later compile starts nothing
+    assert not helper.started
+
+
+def test_a_failing_helper_leaves_the_work_to_this_process(tmp_path):
+    helper = CompileAside(os.rmdir, str(tmp_path / "missing"))  # raises in the helper
+    numba.njit(lambda x: x + 5)(1)
+    helper.wait()  # returns; nothing raised here
+
+
+def test_one_core_starts_no_helper(tmp_path, monkeypatch):
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
+    assert not aside.spare_core()
+    helper = CompileAside(_touch, str(tmp_path / "mark"))
+    numba.njit(lambda x: x + 6)(1)
+    assert not helper.started
+
+
+# A first run in a fresh process and an empty cache: which kernels did this process compile itself?
+_FIRST_RUN = RECORD_COMPILES + """
+from meshstaple.cli import main
+table = io.StringIO()
+with contextlib.redirect_stdout(table), contextlib.redirect_stderr(io.StringIO()):
+    code = main(["run", sys.argv[1], "--set", "sampling.samples=4096", "--json", sys.argv[2]])
+print(json.dumps({"code": code, "compiles": compiles}))
+"""
+
+
+def test_on_a_first_run_the_helper_compiles_the_placement_stages_and_this_process_loads_them(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    runs = []
+    for k in range(2):  # cold, then warm
+        out = subprocess.run([sys.executable, "-c", _FIRST_RUN, str(ROOT / "configs/standard_staple.yaml"),
+                              str(tmp_path / f"run{k}.json")], capture_output=True, text=True, env=env, cwd=ROOT)
+        assert out.returncode == 0, out.stderr
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    cold, warm = runs
+    assert cold["code"] == warm["code"] == 0
+    # this process compiled V_ex and the trap stage; the placement stages came from the helper's cache
+    assert "_trap_block" in cold["compiles"] and "piece_point" in cold["compiles"]
+    assert not {"stage_block", "_stage_block", "sample_placement", "_throws"} & set(cold["compiles"])
+    assert warm["compiles"] == []
+    results = [json.loads((tmp_path / f"run{k}.json").read_text())["results"] for k in range(2)]
+    assert results[0] == results[1]
