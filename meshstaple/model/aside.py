@@ -13,16 +13,21 @@ kernels both shares call are compiled by whichever process gets there
 first, or by both).
 
 The helper changes no number: it only fills the cache. It starts only where
-a second core is there and never from a daemonic process (a pool's workers
-cannot have children); if it fails or is interrupted, this process compiles
-whatever is missing itself, as it would without it. Its output is
-discarded.
+a second core is there and never from a daemonic process (a pool's
+worker); if it fails or is interrupted, this process compiles whatever is
+missing itself, as it would without it. It is a fresh interpreter that
+reads its pickled job on stdin (not a ``multiprocessing`` child, which would
+import the calling script again and run an unguarded one twice); its output
+is discarded, and it is ended with the run if the run ends first.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 
@@ -34,7 +39,7 @@ __all__ = ["CompileAside", "spare_core"]
 
 
 def spare_core() -> bool:
-    """Is there a second core for a helper, and may this process start one?"""
+    """Is there a second core for a helper? Not in a pool's worker (a daemonic process): the pool has the cores."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -42,14 +47,15 @@ def spare_core() -> bool:
     return cores > 1 and not multiprocessing.current_process().daemon
 
 
-def _quietly(job: Callable, args: tuple) -> None:
-    """The helper's body: ``job(*args)`` with its output discarded; any failure only ends it."""
+def _helper() -> None:
+    """The helper's body (``python -c``): the pickled ``(job, args)`` from stdin, run with no output."""
+    job, args = pickle.loads(sys.stdin.buffer.read())
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)
     os.dup2(devnull, 2)
     try:
         job(*args)
-    except BaseException:  # noqa: BLE001  (Ctrl-C included: the parent compiles what is missing)
+    except BaseException:  # noqa: BLE001  (Ctrl-C included: the run compiles what is missing)
         os._exit(1)
 
 
@@ -98,11 +104,15 @@ class CompileAside:
         return self._process is not None
 
     def _start(self) -> None:
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
         try:
-            process = multiprocessing.get_context("spawn").Process(target=_quietly, args=(self._job, self._args),
-                                                                   daemon=True)
-            process.start()
-        except (OSError, RuntimeError):  # no process to be had: this one compiles everything
+            job = pickle.dumps((self._job, self._args))
+            process = subprocess.Popen([sys.executable, "-c", "from meshstaple.model.aside import _helper; _helper()"],
+                                       stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                       env=env)
+            process.stdin.write(job)
+            process.stdin.close()
+        except (OSError, pickle.PicklingError):  # no helper to be had: this process compiles everything
             return
         self._process = process
 
@@ -112,8 +122,12 @@ class CompileAside:
             self._listener = None
 
     def close(self) -> None:
-        """Disarm without waiting (a started helper goes on filling the cache; it ends with this process)."""
+        """Disarm; end a helper still running (the run ended before it waited for it)."""
         self._disarm()
+        if self._process is not None:
+            self._process.kill()
+            self._process.wait()
+            self._process = None
 
     def wait(self) -> float:
         """Disarm; wait for a started helper to finish. Returns the seconds waited (counted as compiling)."""
@@ -121,7 +135,7 @@ class CompileAside:
         if self._process is None:
             return 0.0
         t = time.perf_counter()
-        self._process.join()
+        self._process.wait()
         self._process = None
         waited = time.perf_counter() - t
         count_waiting(waited)
