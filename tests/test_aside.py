@@ -106,3 +106,10 @@ def test_ctrl_c_during_a_first_run_ends_the_run_and_its_helper(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in err, err
     assert not [pid for pid in helpers if Path(f"/proc/{pid}").exists()]
+
+
+def test_a_job_that_cannot_be_sent_starts_no_helper_and_breaks_nothing(tmp_path):
+    helper = CompileAside(_touch, lambda: None)  # a lambda does not pickle
+    assert numba.njit(lambda x: x + 7)(1) == 8  # the compile goes on
+    assert not helper.started
+    assert helper.wait() == 0.0

@@ -112,8 +112,8 @@ class CompileAside:
                                        env=env)
             process.stdin.write(job)
             process.stdin.close()
-        except (OSError, pickle.PicklingError):  # no helper to be had: this process compiles everything
-            return
+        except Exception:  # noqa: BLE001  (no interpreter to start, a job that does not pickle: no helper,
+            return         # and this process compiles everything, as it would without one)
         self._process = process
 
     def _disarm(self) -> None:
