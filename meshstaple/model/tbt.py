@@ -43,6 +43,7 @@ from meshstaple._kernels.crossings import CROSSINGS
 from meshstaple._kernels.engines import Capsules
 from meshstaple._kernels.overlap import segment_spheres
 from meshstaple._kernels.sampling import AREA, POLAR, chunk_key
+from meshstaple._kernels.sums import moment_sums
 from meshstaple._kernels.toi import pair_thresholds
 from meshstaple._kernels.traps import TRAPS
 from meshstaple.engine.backend import BACKENDS, live_net_triangles, named_rule, net_kernel_arrays
@@ -701,6 +702,7 @@ class ThrowBounceTangle:
         def kernel(key, n):
             if waiting:  # the first chunk, where compiling is counted: the trap stage here, then the helper's
                 kt.compile_stages(*args, stages=("trap",))  # a compile here starts the helper, if none started
+                moment_sums(np.zeros((0, len(kt.COLUMNS))))  # and the chunks' sums (Accumulator), meanwhile
                 waiting.pop().wait()
             return kt.tbt_samples(*args, key, n)
 
