@@ -6,6 +6,7 @@ import json
 import math
 import os
 import signal
+import socket
 import sqlite3
 import subprocess
 import sys
@@ -17,8 +18,8 @@ import yaml
 from meshstaple.cli import main
 from meshstaple.config import load_config, parse_config
 from meshstaple.model.pipeline import run_config
-from meshstaple.optimize.run import run_optimize
-from meshstaple.optimize.space import Space
+from meshstaple.optimize.run import DRIVERS, _orphans, _requeue, run_optimize
+from meshstaple.optimize.space import Infeasible, Space
 from meshstaple.optimize.study import load_problem, records
 from meshstaple.plots.optimize import plot_store
 from meshstaple.sweep.grid import crossing_legs
@@ -234,8 +235,75 @@ def test_ctrl_c_then_sigkill_then_resume_keeps_every_finished_trial(tmp_path):
                 and "result" in t.user_attrs]
     assert len(explored) == 24
     # the points left running by the interrupt and the kill were asked again: each has a finished twin
+    # (a trial the kill stopped inside the sampler, before its point was drawn, has no point to ask again)
     finished = {tuple(sorted(t[2].items())) for t in after if t[1] == "COMPLETE"}
-    assert all(tuple(sorted(t[2].items())) in finished for t in after if t[1] == "FAIL")
+    drawn = set(raw["optimize"]["space"])
+    unmatched = [t for t in after if t[1] == "FAIL" and set(t[2]) == drawn and tuple(sorted(t[2].items())) not in finished]
+    assert not unmatched, after
+    assert len([t for t in after if t[1] == "FAIL" and set(t[2]) != drawn]) <= 1, after
+
+
+def test_a_ctrl_c_just_after_a_trial_is_created_leaves_nothing_running(tmp_path, monkeypatch):
+    # the window of the Ctrl-C test above, hit on purpose: the signal arrives as study.ask returns
+    import optuna
+
+    config = load_config(write_config(tmp_path, CONFIG))
+    space = Space(config)
+    real_ask = optuna.study.Study.ask
+    asked = []
+
+    def ask(self, *args, **kwargs):
+        trial = real_ask(self, *args, **kwargs)
+        asked.append(trial.number)
+        if len(asked) >= 6 and not isinstance(space.design(dict(trial.params)), Infeasible):
+            signal.raise_signal(signal.SIGINT)  # a feasible trial, the sixth asked or later
+        return trial
+
+    monkeypatch.setattr(optuna.study.Study, "ask", ask)
+    store = tmp_path / "s.optuna.sqlite"
+    with pytest.raises(KeyboardInterrupt):
+        run_optimize(config, store, tmp_path / "out", workers=1, progress=False, write=False)
+    table = {t[0]: t for t in trial_table(store)}
+    assert not [t for t in table.values() if t[1] == "RUNNING"]
+    assert table[asked[-1]][1] == "FAIL" and table[asked[-1]][2], "the trial being asked is failed, its point kept"
+    waiting = [t for t in table.values() if t[1] == "WAITING"]
+    assert len(waiting) == len([t for t in table.values() if t[1] == "FAIL"])
+
+
+def _running_trial(tmp_path, drivers: dict):
+    """A study with one running trial that names no driver, and ``drivers`` registered on it."""
+    import optuna
+
+    tmp_path.mkdir()
+    study = optuna.create_study(storage=f"sqlite:///{tmp_path / 'o.sqlite'}")
+    study.ask()
+    for driver, started in drivers.items():
+        study.set_user_attr(DRIVERS + driver, started)
+    return study
+
+
+def test_a_trial_without_its_driver_is_an_orphan_once_no_other_driver_runs(tmp_path):
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True).stdout.strip()
+    host = socket.gethostname()
+    assert len(_orphans(_running_trial(tmp_path / "a", {}))) == 1
+    assert len(_orphans(_running_trial(tmp_path / "b", {f"{host}:{gone}": 1.0}))) == 1
+    assert len(_orphans(_running_trial(tmp_path / "c", {f"{host}:{os.getppid()}": None}))) == 1  # stopped
+    # another driver may still be running: the trial may be its own, for ORPHAN_AGE_S
+    assert _orphans(_running_trial(tmp_path / "d", {f"{host}:{os.getppid()}": 1.0})) == []
+    assert _orphans(_running_trial(tmp_path / "e", {f"elsewhere.invalid:{gone}": 1.0})) == []
+
+
+def test_requeue_asks_a_drawn_point_again_and_only_fails_an_undrawn_one(tmp_path):
+    import optuna
+
+    study = _running_trial(tmp_path / "s", {})  # a trial whose point was never drawn
+    drawn = study.ask({"particle.angle": optuna.distributions.FloatDistribution(30, 110)})
+    assert _requeue(study, _orphans(study), ("particle.angle",)) == 2
+    table = [(t.state.name, t.params) for t in study.get_trials()]
+    assert table[:2] == [("FAIL", {}), ("FAIL", drawn.params)]
+    assert [t.system_attrs.get("fixed_params") for t in study.get_trials(states=(optuna.trial.TrialState.WAITING,))] \
+        == [drawn.params]
 
 
 SAMPLER_CASE = {

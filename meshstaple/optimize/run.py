@@ -24,9 +24,13 @@ a row. Infeasible draws are not evaluated and not counted.
 Resume
 ------
 Every trial is written to the store when it finishes (one transaction). A
-rerun of the same command loads the study and goes on. Trials left running
-by a driver on this host that no longer exists (killed, even by SIGKILL)
-are marked failed and their points asked again first. Refinement runs
+Ctrl-C is held while the store is updated (a trial asked and registered, a
+result told), so it lands between updates; the driver then marks the trials
+it was running failed and queues their points again. A rerun of the same
+command loads the study and goes on. Trials left running by a driver on
+this host that no longer exists (killed, even by SIGKILL) are marked failed
+and their points asked again first; so is a trial the kill left without a
+driver's name, when no other driver of the study may be running. Refinement runs
 already stored (same design, same samples, same seed) are reused, so a
 rerun of a finished optimization only rewrites its report.
 
@@ -48,6 +52,7 @@ import numpy as np
 
 from meshstaple.config import Config
 from meshstaple.errors import InputError, counted
+from meshstaple.interrupts import held_interrupts
 from meshstaple.optimize.refine import RaceOutcome, race
 from meshstaple.optimize.space import Infeasible, Space
 from meshstaple.optimize.study import (TrialRecord, default_store, driver_id, make_sampler, open_study, records,
@@ -60,6 +65,7 @@ __all__ = ["OptimizeReport", "run_optimize", "default_output"]
 MAX_INFEASIBLE_STREAK = 500
 ORPHAN_AGE_S = 60.0
 STAGED = "meshstaple.staged:"
+DRIVERS = "meshstaple.driver:"  # + host:pid: a driver running on the study (None once it has stopped)
 
 
 def default_output(config: Config) -> Path:
@@ -141,33 +147,51 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _requeue(study, trials) -> int:
-    """Mark running trials failed and ask their points again first."""
+def _requeue(study, trials, keys) -> int:
+    """Mark running trials failed and ask their points again first.
+
+    A trial stopped before its point was drawn (not every key of ``keys`` in
+    its parameters; a kill inside the sampler) is only marked failed.
+    """
     from optuna.trial import TrialState
 
     for t in trials:
-        study.enqueue_trial(dict(t.params), skip_if_exists=False)
+        if set(t.params) >= set(keys):
+            study.enqueue_trial(dict(t.params), skip_if_exists=False)
         study.tell(t.number, state=TrialState.FAIL)
     return len(trials)
 
 
+def _driver_alive(driver: str) -> bool:
+    """Whether the driver ``host:pid`` may still run (one on another host may: it cannot be checked)."""
+    host, _, pid = driver.rpartition(":")
+    return host != socket.gethostname() or not pid.isdigit() or _alive(int(pid))
+
+
 def _orphans(study) -> list:
-    """Running trials of drivers on this host that are gone."""
+    """Running trials whose driver is gone.
+
+    A trial names its driver (``host:pid``); one killed between creating a
+    trial and naming itself on it leaves a trial without a driver, which is
+    an orphan when no other driver registered on the study
+    (:data:`DRIVERS`) may still be running, or once it is
+    :data:`ORPHAN_AGE_S` old.
+    """
     from datetime import datetime
 
     from optuna.trial import TrialState
 
-    host = socket.gethostname()
+    me = driver_id()
+    others = any(_driver_alive(k[len(DRIVERS):]) for k, v in study.user_attrs.items()
+                 if k.startswith(DRIVERS) and v is not None and k[len(DRIVERS):] != me)
     out = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         drv = t.user_attrs.get("meshstaple", {}).get("driver")
         if drv is None:
             start = t.datetime_start
-            if start is not None and (datetime.now() - start).total_seconds() > ORPHAN_AGE_S:
+            if not others or (start is not None and (datetime.now() - start).total_seconds() > ORPHAN_AGE_S):
                 out.append(t)
-            continue
-        h, _, pid = drv.rpartition(":")
-        if h == host and pid.isdigit() and not _alive(int(pid)):
+        elif drv != me and not _driver_alive(drv):
             out.append(t)
     return out
 
@@ -218,7 +242,7 @@ class _Explorer:
         self.dists = space.distributions()
         self.deadline = deadline
         self.streak = 0
-        self.in_flight = []
+        self.untold = {}  # number -> trial: asked by this driver, not yet told
         self.best = None
 
     def _infeasible(self, trial, rule: str, reason: str) -> None:
@@ -247,7 +271,7 @@ class _Explorer:
         if time.monotonic() >= self.deadline:
             self.report.explore_stop = "time budget"
             return 0
-        return max(0, self.spec.trials - self.report.explored - len(self.in_flight))
+        return max(0, self.spec.trials - self.report.explored - len(self.untold))
 
     def ask(self, size: int) -> list:
         study = self.study
@@ -258,53 +282,56 @@ class _Explorer:
             if self.streak >= MAX_INFEASIBLE_STREAK:
                 self.report.explore_stop = "constraints"
                 break
-            trial = study.ask(self.dists)
-            d = self.space.design(dict(trial.params))
-            if isinstance(d, Infeasible):
-                self._infeasible(trial, d.rule, d.reason)
-                self.streak += 1
-                continue
-            self.streak = 0
-            trial.set_user_attr("meshstaple", {"stage": "explore", "driver": driver_id(), "design": d.key})
+            with held_interrupts():  # a trial is created and registered, or not at all
+                trial = study.ask(self.dists)
+                d = self.space.design(dict(trial.params))
+                if isinstance(d, Infeasible):
+                    self._infeasible(trial, d.rule, d.reason)
+                    self.streak += 1
+                    continue
+                self.streak = 0
+                trial.set_user_attr("meshstaple", {"stage": "explore", "driver": driver_id(), "design": d.key})
+                self.untold[trial.number] = trial
             batch.append((trial, d, self.pool.submit(d.config, f"{d.key}-{trial.number}")))
-        self.in_flight += batch
         return batch
 
     def collect(self, batch: list) -> None:
-        from optuna.trial import TrialState
-
         futures = {fut: (trial, d) for trial, d, fut in batch}
         while futures:
             for fut in self.pool.wait(list(futures)):
                 trial, d = futures.pop(fut)
                 outcome = fut.result()
-                self.in_flight = [x for x in self.in_flight if x[0] is not trial]
-                if "rejected" in outcome:
-                    err = _rejected(outcome["rejected"])
-                    if err is not None:
-                        raise err
-                    self._infeasible(trial, "particle", outcome["rejected"])
-                    continue
-                if "error" in outcome:
-                    trial.set_user_attr("result", {"value": None, "error": outcome["error"].strip().splitlines()[-1]})
-                    self.study.tell(trial, state=TrialState.FAIL)
-                    self.report.failed += 1
-                    self.report.explored += 1
-                    self._progress()
-                    continue
-                res = _result(d, outcome, self.spec.objective)
-                trial.set_user_attr("result", res)
-                self.report.ran += 1
-                self.report.explored += 1
-                self.report.trial_core_s += res["wall_s"]
-                if res["value"] is None:
-                    self.report.failed += 1
-                    self.study.tell(trial, state=TrialState.FAIL)
-                else:
-                    self.study.tell(trial, res["value"])
-                    if self.best is None or self.spec.sign * (res["value"] - self.best[0]) > 0:
-                        self.best = (res["value"], res["stderr"])
-                self._progress()
+                with held_interrupts():  # told and unregistered together
+                    self._tell(trial, d, outcome)
+                    del self.untold[trial.number]
+
+    def _tell(self, trial, d, outcome: dict) -> None:
+        from optuna.trial import TrialState
+
+        if "rejected" in outcome:
+            err = _rejected(outcome["rejected"])
+            if err is not None:
+                raise err
+            self._infeasible(trial, "particle", outcome["rejected"])
+            return
+        self.report.explored += 1
+        if "error" in outcome:
+            trial.set_user_attr("result", {"value": None, "error": outcome["error"].strip().splitlines()[-1]})
+            self.study.tell(trial, state=TrialState.FAIL)
+            self.report.failed += 1
+        else:
+            res = _result(d, outcome, self.spec.objective)
+            trial.set_user_attr("result", res)
+            self.report.ran += 1
+            self.report.trial_core_s += res["wall_s"]
+            if res["value"] is None:
+                self.report.failed += 1
+                self.study.tell(trial, state=TrialState.FAIL)
+            else:
+                self.study.tell(trial, res["value"])
+                if self.best is None or self.spec.sign * (res["value"] - self.best[0]) > 0:
+                    self.best = (res["value"], res["stderr"])
+        self._progress()
 
     def run(self) -> None:
         current = self.ask(min(self.spec.batch, self.room())) if self.room() else []
@@ -315,7 +342,8 @@ class _Explorer:
                 self.collect(current)
                 current = nxt
         except BaseException:
-            _requeue(self.study, [t for t, _, _ in self.in_flight])
+            with held_interrupts():
+                _requeue(self.study, list(self.untold.values()), self.spec.keys)
             raise
 
 
@@ -462,7 +490,8 @@ def run_optimize(
     path = Path(store) if store is not None else default_store(config)
     study = open_study(config, path)
     report = OptimizeReport(config, path)
-    requeued = _requeue(study, _orphans(study))
+    study.set_user_attr(DRIVERS + driver_id(), time.time())
+    requeued = _requeue(study, _orphans(study), spec.keys)
     report.explored, report.infeasible, report.failed = _counts(study)
     pool = make_executor(workers, scheduler, dask_local, dask_processes, todo=spec.batch)
     report.executor = pool.name
@@ -500,6 +529,8 @@ def run_optimize(
     finally:
         bar.close()
         pool.close(abort)
+        with held_interrupts():
+            study.set_user_attr(DRIVERS + driver_id(), None)
         report.wall_s = time.monotonic() - t0
         cpu1 = _cpu_s()
         report.driver_cpu_s, report.cpu_s = cpu1[0] - cpu0[0], cpu1[1] - cpu0[1]
