@@ -74,8 +74,8 @@ def test_on_a_first_run_the_helper_compiles_the_placement_stages_and_this_proces
     cold, warm = runs
     assert cold["code"] == warm["code"] == 0
     # this process compiled V_ex and the trap stage; the placement stages came from the helper's cache
-    assert "_trap_block" in cold["compiles"] and "piece_point" in cold["compiles"]
-    assert not {"stage_block", "_stage_block", "sample_placement", "_throws"} & set(cold["compiles"])
+    assert "trap_block" in cold["compiles"] and "piece_point" in cold["compiles"]
+    assert not {"stage_block", "sample_placement", "_throws"} & set(cold["compiles"])
     assert warm["compiles"] == []
     results = [json.loads((tmp_path / f"run{k}.json").read_text())["results"] for k in range(2)]
     assert results[0] == results[1]

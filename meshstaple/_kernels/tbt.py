@@ -487,9 +487,9 @@ def _contact_buffers(n, directions):
     return np.empty((m, _C_WIDTH)), np.empty((m, 4), dtype=np.int64), np.empty(m, dtype=np.int64)
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per):
-    """:func:`stage_block` on the pair and sampling options by reference."""
+    """:func:`stage_block` on the pair and sampling options by reference (inlined: its only caller)."""
     rot, tmp, dset = _work()
     m = 0
     for n in range(out.shape[0]):
@@ -505,9 +505,9 @@ def _stage_block(pair, smp, director, key, first, out, contacts, ints, owner, de
     return m
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
-    """:func:`trap_block` on the pair and sampling options by reference."""
+    """:func:`trap_block` on the pair and sampling options by reference (inlined: its only caller)."""
     los, his, start = _trap_work(pair)
     for k in range(m):
         n = owner[k]
