@@ -14,10 +14,11 @@ __all__ = ["held_interrupts"]
 def held_interrupts() -> Iterator[None]:
     """Run the block with SIGINT held back; a Ctrl-C that arrived meanwhile is raised when it ends.
 
-    The signal is delivered again once the process's own handler is back, so
-    it acts as it would have (``KeyboardInterrupt`` by default, nothing if
-    SIGINT is ignored). Outside the main thread, where Python cannot handle
-    signals, the block runs as is.
+    Once the block ends, the process's own handler is put back and called,
+    so the signal acts as it would have (``KeyboardInterrupt`` by default,
+    raised from the ``with`` statement). An ignored SIGINT stays ignored.
+    Outside the main thread, where Python cannot handle signals, the block
+    runs as is.
     """
     if threading.current_thread() is not threading.main_thread() or \
             signal.getsignal(signal.SIGINT) in (signal.SIG_IGN, None):
@@ -30,4 +31,9 @@ def held_interrupts() -> Iterator[None]:
     finally:
         signal.signal(signal.SIGINT, previous)
         if caught:
-            signal.raise_signal(signal.SIGINT)
+            # called here, not re-sent: a re-sent signal's handler runs wherever Python checks next,
+            # perhaps in a garbage-collection callback, which would swallow its KeyboardInterrupt
+            if callable(previous):
+                previous(signal.SIGINT, None)
+            else:
+                signal.raise_signal(signal.SIGINT)  # SIG_DFL: the default action, ending the process

@@ -10,7 +10,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "meshstaple"
 # lowest first; a module may import its own layer and the layers below it
 LAYERS = [
     ("meshstaple._kernels",),
-    ("meshstaple.errors", "meshstaple.schema"),
+    ("meshstaple.errors", "meshstaple.schema", "meshstaple.interrupts"),
     ("meshstaple.particle",),
     ("meshstaple.mesh",),
     ("meshstaple.engine",),
