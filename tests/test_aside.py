@@ -113,3 +113,51 @@ def test_a_job_that_cannot_be_sent_starts_no_helper_and_breaks_nothing(tmp_path)
     assert numba.njit(lambda x: x + 7)(1) == 8  # the compile goes on
     assert not helper.started
     assert helper.wait() == 0.0
+
+
+def _mark_size(path, payload):
+    Path(path).write_text(str(len(payload)))
+
+
+def test_a_ctrl_c_while_the_helper_takes_its_job_ends_the_helper(tmp_path):
+    # a job larger than a pipe holds: handing it over waits for the helper, which reads it only once it has
+    # started its interpreter; a Ctrl-C in that wait (to this process only) must not leave the helper running
+    import threading
+
+    helper = CompileAside(_mark_size, str(tmp_path / "mark"), b"x" * (8 << 20))
+    before = set(_children(os.getpid()))
+    threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)).start()
+    try:
+        numba.njit(lambda x: x + 8)(1)
+    except KeyboardInterrupt:
+        pass
+    else:
+        raise AssertionError("the Ctrl-C did not arrive while the job was handed over")
+    assert not helper.started
+    assert set(_children(os.getpid())) <= before, "the helper is left running"
+    helper.close()
+    time.sleep(1.0)
+    assert not (tmp_path / "mark").exists()
+
+
+def test_a_ctrl_c_as_the_helper_starts_ends_the_helper(tmp_path, monkeypatch):
+    # a Ctrl-C that lands while the helper's process is being started (Popen waits for its exec)
+    real = subprocess.Popen
+    started = []
+
+    def popen(*args, **kwargs):
+        process = real(*args, **kwargs)
+        started.append(process)
+        signal.raise_signal(signal.SIGINT)
+        return process
+
+    monkeypatch.setattr(subprocess, "Popen", popen)
+    helper = CompileAside(_touch, str(tmp_path / "mark"))
+    try:
+        numba.njit(lambda x: x + 9)(1)
+    except KeyboardInterrupt:
+        pass
+    else:
+        raise AssertionError("the Ctrl-C did not reach the run")
+    helper.close()  # as the run does on its way out
+    assert len(started) == 1 and started[0].poll() is not None, "the helper is left running"

@@ -34,6 +34,7 @@ from collections.abc import Callable
 from numba.core import event
 
 from meshstaple._kernels.compiling import count_waiting
+from meshstaple.interrupts import held_interrupts
 
 __all__ = ["CompileAside", "spare_core"]
 
@@ -105,16 +106,27 @@ class CompileAside:
 
     def _start(self) -> None:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+        # any failure to start (a job that does not pickle, no interpreter, a helper that cannot take its
+        # job): no helper, and this process compiles everything, as it would without one
         try:
             job = pickle.dumps((self._job, self._args))
-            process = subprocess.Popen([sys.executable, "-c", "from meshstaple.model.aside import _helper; _helper()"],
-                                       stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                       env=env)
-            process.stdin.write(job)
-            process.stdin.close()
-        except Exception:  # noqa: BLE001  (no interpreter to start, a job that does not pickle: no helper,
-            return         # and this process compiles everything, as it would without one)
-        self._process = process
+        except Exception:  # noqa: BLE001
+            return
+        with held_interrupts():  # a helper that is started is known, so that close() ends it
+            try:
+                self._process = subprocess.Popen(
+                    [sys.executable, "-c", "from meshstaple.model.aside import _helper; _helper()"],
+                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+            except Exception:  # noqa: BLE001
+                return
+        try:
+            # blocks until the helper, still starting, reads a job longer than the pipe holds
+            self._process.stdin.write(job)
+            self._process.stdin.close()
+        except BaseException as exc:  # noqa: BLE001  (a Ctrl-C meanwhile included: it goes on after the helper)
+            self._end()
+            if not isinstance(exc, Exception):
+                raise
 
     def _disarm(self) -> None:
         if self._listener is not None:
@@ -124,6 +136,9 @@ class CompileAside:
     def close(self) -> None:
         """Disarm; end a helper still running (the run ended before it waited for it)."""
         self._disarm()
+        self._end()
+
+    def _end(self) -> None:
         if self._process is not None:
             self._process.kill()
             self._process.wait()
