@@ -120,7 +120,7 @@ class CompileAside:
             except Exception:  # noqa: BLE001
                 return
         try:
-            # blocks until the helper, still starting, reads a job longer than the pipe holds
+            # a job longer than a pipe holds waits here for the helper, still starting, to read it
             self._process.stdin.write(job)
             self._process.stdin.close()
         except BaseException as exc:  # noqa: BLE001  (a Ctrl-C meanwhile included: it goes on after the helper)
