@@ -5,10 +5,12 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import numba
+import pytest
 
 from meshstaple.model import aside
 from meshstaple.model.aside import CompileAside
@@ -122,17 +124,11 @@ def _mark_size(path, payload):
 def test_a_ctrl_c_while_the_helper_takes_its_job_ends_the_helper(tmp_path):
     # a job larger than a pipe holds: handing it over waits for the helper, which reads it only once it has
     # started its interpreter; a Ctrl-C in that wait (to this process only) must not leave the helper running
-    import threading
-
     helper = CompileAside(_mark_size, str(tmp_path / "mark"), b"x" * (8 << 20))
     before = set(_children(os.getpid()))
     threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)).start()
-    try:
+    with pytest.raises(KeyboardInterrupt):  # it arrived while the job was handed over
         numba.njit(lambda x: x + 8)(1)
-    except KeyboardInterrupt:
-        pass
-    else:
-        raise AssertionError("the Ctrl-C did not arrive while the job was handed over")
     assert not helper.started
     assert set(_children(os.getpid())) <= before, "the helper is left running"
     helper.close()
@@ -153,11 +149,7 @@ def test_a_ctrl_c_as_the_helper_starts_ends_the_helper(tmp_path, monkeypatch):
 
     monkeypatch.setattr(subprocess, "Popen", popen)
     helper = CompileAside(_touch, str(tmp_path / "mark"))
-    try:
+    with pytest.raises(KeyboardInterrupt):  # the Ctrl-C reaches the run
         numba.njit(lambda x: x + 9)(1)
-    except KeyboardInterrupt:
-        pass
-    else:
-        raise AssertionError("the Ctrl-C did not reach the run")
     helper.close()  # as the run does on its way out
     assert len(started) == 1 and started[0].poll() is not None, "the helper is left running"

@@ -182,8 +182,8 @@ def _orphans(study) -> list:
     from optuna.trial import TrialState
 
     me = driver_id()
-    others = any(_driver_alive(k[len(DRIVERS):]) for k, v in study.user_attrs.items()
-                 if k.startswith(DRIVERS) and v is not None and k[len(DRIVERS):] != me)
+    running = [k[len(DRIVERS):] for k, v in study.user_attrs.items() if k.startswith(DRIVERS) and v is not None]
+    others = any(_driver_alive(d) for d in running if d != me)
     out = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         drv = t.user_attrs.get("meshstaple", {}).get("driver")
