@@ -14,6 +14,7 @@ import pytest
 
 from meshstaple.model import aside
 from meshstaple.model.aside import CompileAside
+from meshstaple.model.tbt import ThrowBounceTangle
 from tests.compile_log import RECORD_COMPILES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,7 +66,7 @@ print(json.dumps({"code": code, "compiles": compiles}))
 """
 
 
-def test_on_a_first_run_the_helper_compiles_the_placement_stages_and_this_process_loads_them(tmp_path):
+def test_on_a_first_run_the_helper_compiles_the_trap_stage_and_this_process_loads_it(tmp_path):
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     runs = []
     for k in range(2):  # cold, then warm
@@ -75,12 +76,19 @@ def test_on_a_first_run_the_helper_compiles_the_placement_stages_and_this_proces
         runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
     cold, warm = runs
     assert cold["code"] == warm["code"] == 0
-    # this process compiled V_ex and the trap stage; the placement stages came from the helper's cache
-    assert "trap_block" in cold["compiles"] and "piece_point" in cold["compiles"]
-    assert not {"stage_block", "sample_placement", "_throws"} & set(cold["compiles"])
+    # this process compiled V_ex and the placement stages; the trap stage and the sums came from the helper's cache
+    assert {"stage_block", "sample_placement", "_throws", "piece_point"} <= set(cold["compiles"])
+    assert not {"trap_block", "sector", "crossing_escape", "moment_sums"} & set(cold["compiles"])
     assert warm["compiles"] == []
     results = [json.loads((tmp_path / f"run{k}.json").read_text())["results"] for k in range(2)]
     assert results[0] == results[1]
+
+
+@pytest.mark.parametrize("outputs, stages", [(("p_v", "p_e", "p_et", "p_t", "phi_t"), ("trap",)),
+                                             (("phi_t",), ("trap",)), (("p_v", "p_e"), ("placement",)),
+                                             (("v_ex", "p_v"), ("placement",))])
+def test_the_helper_takes_the_trap_stage_where_the_outputs_need_it(outputs, stages):
+    assert ThrowBounceTangle.aside_stages(outputs) == stages
 
 
 def _children(pid):

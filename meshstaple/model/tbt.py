@@ -640,10 +640,26 @@ class ThrowBounceTangle:
                 stages: tuple[str, ...] = kt.STAGES) -> None:
         """Compile (or load from the cache) the kernels :meth:`run` calls for ``outputs``, running none.
 
-        ``stages``: of :data:`meshstaple._kernels.tbt.STAGES`. The job of a
-        first run's helper process (:mod:`meshstaple.model.aside`).
+        ``stages``: of :data:`meshstaple._kernels.tbt.STAGES`; the chunks'
+        sums (:func:`~meshstaple._kernels.sums.moment_sums`) are compiled
+        with any of them. The job of a first run's helper process
+        (:mod:`meshstaple.model.aside`), on :meth:`aside_stages`.
         """
         kt.compile_stages(*self.kernel_arguments(particle, 1.0, outputs), stages=stages)
+        moment_sums(np.zeros((0, len(kt.COLUMNS))))
+
+    @staticmethod
+    def aside_stages(outputs: tuple[str, ...]) -> tuple[str, ...]:
+        """The stages a first run's helper compiles while the run compiles V_ex and the others.
+
+        The trap stage where ``outputs`` need it, else the placement stages.
+        The trap stage calls the placement stages' first contact, so the
+        run, compiling the placement stages meanwhile, loads the first
+        contact from the helper's cache where the helper compiled it first;
+        the other way round each process compiled it (measured in
+        docs/performance.md, "First run").
+        """
+        return ("trap",) if needed_stages([o for o in outputs if o in REGISTRY])["bounce"] else ("placement",)
 
     def run(
         self,
@@ -683,11 +699,11 @@ class ThrowBounceTangle:
             ``build_progress(done, total)`` in triangles while a mesh pair is
             built (:func:`mesh_pair`), before the first chunk.
         helper : CompileAside, optional
-            A helper process armed to compile the placement stages
-            (``helper=CompileAside(model.compile, particle, outputs,
-            ("placement",))``): this process compiles the trap stage, then
-            waits for it, so that on a first run the two stages compile on two
-            cores. No effect on the numbers.
+            A helper process armed to compile the stages :meth:`aside_stages`
+            names (``helper=CompileAside(model.compile, particle, outputs,
+            model.aside_stages(outputs))``): this process compiles the other
+            stages, then waits for it, so that on a first run the stages
+            compile on two cores. No effect on the numbers.
 
         Raises
         ------
@@ -698,11 +714,11 @@ class ThrowBounceTangle:
         wanted = [o for o in TBT_OUTPUTS if o in outputs or (o == "p_t" and "phi_t" in outputs)]
         wanted = [o for o in wanted if REGISTRY[o].ratios]
         waiting = [helper] if helper is not None else []
+        own = tuple(s for s in kt.STAGES if s not in self.aside_stages(outputs))
 
         def kernel(key, n):
-            if waiting:  # the first chunk, where compiling is counted: the trap stage here, then the helper's
-                kt.compile_stages(*args, stages=("trap",))  # a compile here starts the helper, if none started
-                moment_sums(np.zeros((0, len(kt.COLUMNS))))  # and the chunks' sums (Accumulator), meanwhile
+            if waiting:  # the first chunk, where compiling is counted: this process's stages, then the helper's
+                kt.compile_stages(*args, stages=own)  # a compile here starts the helper, if none started
                 waiting.pop().wait()
             return kt.tbt_samples(*args, key, n)
 
