@@ -49,7 +49,12 @@ def spare_core() -> bool:
 
 
 def _helper() -> None:
-    """The helper's body (``python -c``): the pickled ``(job, args)`` from stdin, run with no output."""
+    """The helper's body (``python -c``): the pickled ``(job, args)`` from stdin, run with no output.
+
+    It ends at once when the job returns: numba has written each kernel to
+    its cache as it compiled it, and the interpreter's teardown after a
+    compile (0.7-0.85 s, measured) would only delay the run that waits.
+    """
     job, args = pickle.loads(sys.stdin.buffer.read())
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)
@@ -58,6 +63,7 @@ def _helper() -> None:
         job(*args)
     except BaseException:  # noqa: BLE001  (Ctrl-C included: the run compiles what is missing)
         os._exit(1)
+    os._exit(0)
 
 
 class _FirstCompile(event.Listener):
