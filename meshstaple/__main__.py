@@ -1,5 +1,5 @@
 """``python -m meshstaple``: the command line (meshstaple.cli)."""
 
-from meshstaple.cli import main
+from meshstaple.cli import entry
 
-raise SystemExit(main())
+entry()

@@ -186,3 +186,46 @@ def test_ctrl_c_during_a_real_run_says_nothing_was_written(tmp_path):
     assert proc.returncode == 130, proc.stderr
     assert proc.stderr.strip().splitlines() == [NOTHING]
     assert not out.exists()
+
+
+_ENTRY = ("import atexit, sys\n"
+          "import meshstaple.cli as cli\n"
+          "def main():\n"
+          "    atexit.register(lambda: open(sys.argv[1], 'w').write('ran'))\n"
+          "    sys.stdout.write('unflushed table')  # no newline: still in the buffer when main returns\n"
+          "    return 3\n"
+          "cli.main = main\n"
+          "cli.entry()\n")
+
+
+def test_the_command_ends_without_teardown_but_keeps_its_output_exit_code_and_exit_handlers(tmp_path):
+    mark = tmp_path / "atexit"
+    proc = subprocess.run([sys.executable, "-c", _ENTRY, str(mark)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stdout == "unflushed table" and proc.stderr == ""
+    assert mark.read_text() == "ran"
+
+
+def test_the_command_waits_for_a_thread_that_is_not_a_daemon(monkeypatch):
+    import threading
+
+    import meshstaple.cli as cli
+
+    release = threading.Event()
+    worker = threading.Thread(target=release.wait)
+    monkeypatch.setattr(cli, "main", lambda: (worker.start(), 4)[1])
+    try:
+        with pytest.raises(SystemExit) as exit_:  # the usual exit, which joins the thread; not os._exit
+            cli.entry()
+    finally:
+        release.set()
+        worker.join()
+    assert exit_.value.code == 4
+
+
+def test_a_real_command_prints_its_table_and_exits_0(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "meshstaple", "run", str(STANDARD), "--set", "model.outputs=[v_ex]",
+                           "--set", "sampling.samples=2000"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("meshstaple ") and lines[-1].strip().startswith("v_ex: ")  # the whole table

@@ -4,8 +4,8 @@ Every command is a module of this package with a ``register(subparsers)``
 that adds its parser and sets ``func``; :data:`COMMANDS` lists them in the
 order ``--help`` shows them. Adding a command is one module and one entry.
 
-:func:`main` is the only entry. Whatever goes wrong reaches the user as one
-line on stderr:
+:func:`main` is the only entry (the ``meshstaple`` command runs it through
+:func:`entry`). Whatever goes wrong reaches the user as one line on stderr:
 
 * bad input (:class:`~meshstaple.errors.InputError`, a bad flag, a file the
   system cannot read or write): ``meshstaple: error: ...``, exit code 2;
@@ -26,8 +26,11 @@ and dropped when it fails (the error line is then the only line).
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
+import os
 import sys
+import threading
 import traceback
 import warnings
 
@@ -35,7 +38,7 @@ from meshstaple import __version__
 from meshstaple._kernels.compiling import MESSAGE, announce_compiles
 from meshstaple.errors import InputError, one_line
 
-__all__ = ["main", "build_parser", "COMMANDS", "RESUMABLE"]
+__all__ = ["main", "entry", "build_parser", "COMMANDS", "RESUMABLE"]
 
 COMMANDS = ("run", "export", "show", "convergence", "sweep", "results", "plot", "optimize", "pickup")
 # the commands that store each finished result as it comes (a rerun resumes)
@@ -119,5 +122,28 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
+def entry() -> None:
+    """The ``meshstaple`` command: :func:`main`, then the process ends without the interpreter's teardown.
+
+    Freeing what a run compiled and loaded (numba's and LLVM's objects, some
+    800 modules) takes 0.3-0.4 s after a run served from the cache, a sixth
+    of it, and 0.7-0.85 s after a first run (measured), all after the last
+    line is printed. By then the command has closed what it wrote; the exit
+    handlers still run and the standard streams are flushed. While a thread
+    that is not a daemon still runs, the interpreter ends as usual (it waits
+    for the thread).
+    """
+    code = main()
+    if any(t is not threading.main_thread() and not t.daemon for t in threading.enumerate()):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (``| head``) or a closed stream: nothing left to show
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
