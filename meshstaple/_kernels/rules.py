@@ -112,6 +112,10 @@ class Family:
     def names(self) -> tuple[str, ...]:
         return tuple(self.rules)
 
+    def kernel(self, operation, rule):
+        """The compiled kernel that ``operation`` dispatches to for the rule instance ``rule``."""
+        return self._kernels[(operation, type(rule))]
+
     def get(self, name: str) -> Rule:
         """The rule ``name``; :class:`UnknownRule` naming the family's key otherwise."""
         try:

@@ -17,7 +17,7 @@ from numba.experimental import structref
 from numba.experimental.jitclass.base import imp_dtor
 from numba.extending import intrinsic
 
-__all__ = ["Shared", "by_reference", "share"]
+__all__ = ["Shared", "by_reference", "reference_type", "share"]
 
 # NamedTuple classes that by_reference turns into structs (registered by share()).
 _SHARED: set[type] = set()
@@ -38,13 +38,14 @@ def _is_shared(t) -> bool:
     return isinstance(t, types.BaseNamedTuple) and t.instance_class in _SHARED
 
 
-def _struct_type(t) -> Shared:
-    return Shared([(name, _struct_type(f) if _is_shared(f) else f) for name, f in zip(t.fields, t.types)])
+def reference_type(t) -> Shared:
+    """The struct type :func:`by_reference` makes of the numba type ``t`` of a shared NamedTuple."""
+    return Shared([(name, reference_type(f) if _is_shared(f) else f) for name, f in zip(t.fields, t.types)])
 
 
 def _build(context, builder, t, value):
     """Allocate the struct of NamedTuple type ``t`` and fill it from ``value`` (a new reference)."""
-    inst = _struct_type(t)
+    inst = reference_type(t)
     data_type = inst.get_data_type()
     alloc_type = context.data_model_manager[data_type].get_value_type()
     size = context.get_constant(types.uintp, context.get_abi_sizeof(alloc_type))
@@ -73,4 +74,4 @@ def by_reference(typingctx, values):
     def codegen(context, builder, signature, args):
         return _build(context, builder, values, args[0])
 
-    return _struct_type(values)(values), codegen
+    return reference_type(values)(values), codegen

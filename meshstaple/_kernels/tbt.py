@@ -40,18 +40,21 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from numba import typeof, types
+
 from meshstaple._kernels import capsules, meshes  # noqa: F401  (the engines' registry entries)
 from meshstaple._kernels.bounces import bounce_direction
-from meshstaple._kernels.engines import contact_frame, pair_contact, pair_engagement, pair_overlaps, pair_work
+from meshstaple._kernels.crossings import CROSSINGS, branch_meets
+from meshstaple._kernels.engines import ENGINES, contact_frame, pair_contact, pair_engagement, pair_overlaps, pair_work
 from meshstaple._kernels.overlap import matrix9
-from meshstaple._kernels.shared import by_reference, share
+from meshstaple._kernels.shared import by_reference, reference_type, share
 from meshstaple._kernels.sampling import haar_rotation, relative_rotation, sphere_direction, uniform, unit_vector
 from meshstaple._kernels.threads import run_ranges
 from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
     "Body", "Pair", "Layout", "Director", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
-    "director_layout", "stage_block", "trap_block", "STAGES", "compile_stages", "tbt_samples", "tbt_detail",
+    "director_layout", "stage_block", "trap_block", "STAGES", "compile_shared", "compile_stages", "tbt_samples", "tbt_detail",
     "overlaps_at", "throw_distances", "engaged_at", "traps_at",
 ]
 
@@ -559,13 +562,32 @@ def _run_block(pair, smp, director, bounce, trap, key, first, out, detail, per):
 STAGES = ("placement", "trap")
 
 
+def compile_shared(pair):
+    """Compile (or load) the two kernels both stages call: the engine's first contact and the crossing test.
+
+    :func:`compile_stages` compiles them ahead of the trap stage. numba
+    compiles a kernel's callees depth-first, as it types the calls, and
+    caches each when it is done; a first run whose helper process compiles
+    the trap stage while the run compiles the placement stages
+    (:mod:`meshstaple.model.aside`) then finds them in the cache instead of
+    compiling them in both processes. The signatures are those of the
+    stages' calls: ``pair_contact`` (the engine, the pair by reference, the
+    rotation 9-tuple, six coordinates and the floor, the flag ``apart``)
+    and ``branch_meets`` (the rule and sixteen coordinates).
+    """
+    f8 = types.float64
+    ENGINES.kernel(pair_contact, pair.engine).compile(
+        (typeof(pair.engine), reference_type(typeof(pair)), types.UniTuple(f8, 9)) + (f8,) * 7 + (types.boolean,))
+    CROSSINGS.kernel(branch_meets, pair.crossing).compile((typeof(pair.crossing),) + (f8,) * 16)
+
+
 def compile_stages(pair, smp, director, bounce, trap, stages=STAGES):
     """Compile (or load from the cache) the kernels :func:`tbt_samples` runs, without running a placement.
 
     ``stages``: ``placement`` (:func:`stage_block`, stages 1-4) and/or
-    ``trap`` (:func:`trap_block`, stage 5, only where ``smp.need_bounce``);
-    the arguments are those of :func:`tbt_samples`, so the kernels are the
-    ones its run will call.
+    ``trap`` (:func:`trap_block`, stage 5, only where ``smp.need_bounce``,
+    after :func:`compile_shared`); the arguments are those of
+    :func:`tbt_samples`, so the kernels are the ones its run will call.
     """
     out = np.zeros((0, len(COLUMNS)))
     contacts, ints, owner = _contact_buffers(0, smp.directions.shape[0])
@@ -573,6 +595,7 @@ def compile_stages(pair, smp, director, bounce, trap, stages=STAGES):
     if "placement" in stages:
         stage_block(pair, smp, director, key, 0, out, contacts, ints, owner, None, 0)
     if "trap" in stages and smp.need_bounce:
+        compile_shared(pair)
         trap_block(pair, smp, director, bounce, trap, key, 0, out, contacts, ints, owner, 0, None, 0)
 
 
