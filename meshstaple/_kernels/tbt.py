@@ -39,7 +39,6 @@ from typing import NamedTuple
 
 import numba as nb
 import numpy as np
-
 from numba import typeof, types
 
 from meshstaple._kernels import capsules, meshes  # noqa: F401  (the engines' registry entries)
@@ -54,8 +53,8 @@ from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
     "Body", "Pair", "Layout", "Director", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
-    "director_layout", "stage_block", "trap_block", "STAGES", "compile_shared", "compile_stages", "tbt_samples", "tbt_detail",
-    "overlaps_at", "throw_distances", "engaged_at", "traps_at",
+    "director_layout", "stage_block", "trap_block", "STAGES", "compile_shared", "compile_stages", "tbt_samples",
+    "tbt_detail", "overlaps_at", "throw_distances", "engaged_at", "traps_at",
 ]
 
 BLOCK = 64
