@@ -83,6 +83,11 @@ def _choice(key: str, value: str, options) -> str:
     return value
 
 
+def _stages(outputs) -> dict[str, bool]:
+    """The stages the model outputs among ``outputs`` need (:func:`needed_stages`; other names are ignored)."""
+    return needed_stages([o for o in outputs if o in REGISTRY])
+
+
 def ratio_product(acc: Accumulator, ratios) -> Estimate:
     r"""Product of ratios of column means, :math:`\prod_k \bar x_{n_k} / \bar x_{d_k}`, with its delta-method error.
 
@@ -626,7 +631,7 @@ class ThrowBounceTangle:
         """
         r_ex = R_EX("r_ex", r_ex)
         pair = self.pair(particle, build_progress)
-        stages = needed_stages([o for o in outputs if o in REGISTRY])
+        stages = _stages(outputs)
         mode, bases = orientation_bases(particle, particle, self.orientation, self.pancake_rule)
         bounce_rule, bounce_params = self._bounce_rule()
         smp = kt.Sampling(
@@ -658,7 +663,7 @@ class ThrowBounceTangle:
         helper's cache; the other way round each process compiled most of
         them (measured in docs/performance.md, "First run").
         """
-        return ("trap",) if needed_stages([o for o in outputs if o in REGISTRY])["bounce"] else ("placement",)
+        return ("trap",) if _stages(outputs)["bounce"] else ("placement",)
 
     def run(
         self,
