@@ -10,19 +10,22 @@ whose first argument is an instance of that class::
     @nb.njit(cache=True)
     def normal_cone(rule, key, counter, ...): ...
 
-Kernels call the family's dispatcher (``bounce_direction(rule, ...)``), which
+Kernels call the family's operation (``bounce_direction(rule, ...)``), which
 numba resolves at compile time from the type of ``rule``: a run compiles only
 the rules it uses, and ``cache=True`` keeps working (each rule is a distinct
-argument type, not a function object). Adding a rule is its parameter class,
-its kernel with the decorator, and its test.
+argument type, not a function object). The call is typed as a call of the
+rule's kernel and lowered as one, so no forwarding function is compiled in
+between. Adding a rule is its parameter class, its kernel with the decorator,
+and its test.
 """
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 
 from numba.core import types
-from numba.extending import overload
+from numba.extending import lower_builtin, type_callable
 
 __all__ = ["Family", "Rule", "UnknownRule"]
 
@@ -81,20 +84,33 @@ class Family:
             self._install(op)
 
     def _install(self, op):
+        """Make calls of ``op`` in compiled code calls of the kernel registered for the rule's type."""
         kernels = self._kernels
 
-        @overload(op)
-        def _dispatch(rule, *args):
+        def kernel_call(typing, rule, args):
+            """The rule's kernel as a numba function type, and the signature of its call on ``args``."""
             if not isinstance(rule, (types.NamedTuple, types.NamedUniTuple)):
-                return None
+                return None, None
             kernel = kernels.get((op, rule.instance_class))
             if kernel is None:
-                return None
+                return None, None
+            function = types.Dispatcher(kernel)
+            return function, typing.resolve_function_type(function, (rule, *args), {})
 
-            def impl(rule, *args):
-                return kernel(rule, *args)
+        @type_callable(op)
+        def type_call(typing):
+            def typer(rule, *args):
+                _, signature = kernel_call(typing, rule, args)
+                return None if signature is None else signature.return_type
 
-            return impl
+            typer.pysig = inspect.signature(op)  # the call's parameters are the operation's, not *args
+            return typer
+
+        @lower_builtin(op, types.VarArg(types.Any))
+        def lower_call(context, builder, signature, args):
+            function, called = kernel_call(context.typing_context, signature.args[0], signature.args[1:])
+            args = [context.cast(builder, v, a, b) for v, a, b in zip(args, signature.args, called.args)]
+            return context.get_function(function, called)(builder, args)
 
     def rule(self, name: str, params: type, uniforms: int = 0, operation=None):
         """Decorator registering a compiled rule under ``name`` (for ``operation``, by default the first)."""
