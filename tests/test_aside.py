@@ -109,6 +109,9 @@ def test_the_kernels_both_stages_call_are_compiled_first_and_the_stages_reuse_th
     assert "stage_block" in got["stages"] and "trap_block" in got["stages"]
     ours = {name for name in got["shared"] if "<locals>" not in name}  # numba's own helpers compile per caller
     assert not ours & set(got["stages"])  # nothing of theirs compiled again for the stages
+    # and no kernel of ours twice: a literal argument (count = 0 before a loop) compiles a second specialization
+    every = [name for name in got["shared"] + got["stages"] if "<locals>" not in name]
+    assert sorted(name for name in set(every) if every.count(name) > 1) == []
 
 
 @pytest.mark.parametrize("outputs, stages", [(("p_v", "p_e", "p_et", "p_t", "phi_t"), ("trap",)),

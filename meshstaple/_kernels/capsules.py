@@ -86,7 +86,7 @@ def crossing_escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
     rule = pair.crossing
     rf = pair.radius_f
     rb = pair.radius_b
-    count = 0
+    count = np.int64(0)  # not a literal 0, which would compile coverage_end once more, for the literal
     for j in range(two.segs.shape[0]):
         p0x, p0y, p0z, p1x, p1y, p1z = pose_segment(r, tx, ty, tz, two.segs[j])
         for f in range(one.tris.shape[0]):
@@ -97,7 +97,7 @@ def crossing_escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
                                c[1, 2], c[2, 0], c[2, 1], c[2, 2], rf)[0]
             count = keep_interval(los, his, start, count, lo, hi, hit)
     s_e = coverage_end(los, his, start, count, pair.eps)
-    count = 0
+    count = np.int64(0)
     for f in range(two.tris.shape[0]):
         c = two.tris[f]
         ax, ay, az = pose_point(r, tx, ty, tz, c[0, 0], c[0, 1], c[0, 2])

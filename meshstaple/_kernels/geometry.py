@@ -208,7 +208,7 @@ def _orient3d_exact(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
         for c in range(3):
             hi[r, c], lo[r, c] = _two_diff(row[c], ds[c])
     h = np.empty(200)
-    n = 0
+    n = np.int64(0)  # not a literal 0, which would compile _grow once more, for the literal
     for p in range(6):
         c0 = _PERMS[p, 0]
         c1 = _PERMS[p, 1]
