@@ -76,21 +76,21 @@ def test_on_a_first_run_the_helper_compiles_the_trap_stage_and_this_process_load
         runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
     cold, warm = runs
     assert cold["code"] == warm["code"] == 0
-    # this process compiled V_ex, the placement stages and the sums; the trap stage came from the helper's cache
-    assert {"stage_block", "sample_placement", "_throws", "piece_point", "moment_sums"} <= set(cold["compiles"])
-    assert not {"trap_block", "sector", "crossing_escape"} & set(cold["compiles"])
+    # this process compiled V_ex and the placement stages; the trap stage and the sums came from the helper's cache
+    assert {"stage_block", "sample_placement", "_throws", "piece_point"} <= set(cold["compiles"])
+    assert not {"trap_block", "sector", "crossing_escape", "moment_sums"} & set(cold["compiles"])
     assert warm["compiles"] == []
     results = [json.loads((tmp_path / f"run{k}.json").read_text())["results"] for k in range(2)]
     assert results[0] == results[1]
 
 
-# compile_shared compiles the two kernels both stages call with the signatures the stages call them with
+# compile_ahead compiles the kernels both stages call, and the contact frame, with the signatures the stages call them with
 _SHARED_FIRST = RECORD_COMPILES + """
 import meshstaple as ms
 from meshstaple._kernels import tbt as kt
 from meshstaple.model.tbt import ThrowBounceTangle
 args = ThrowBounceTangle().kernel_arguments(ms.staple(), 0.4)
-kt.compile_shared(args[0])
+kt.compile_ahead(args[0])
 shared = list(compiles)
 compiles.clear()
 kt.compile_stages(*args)
@@ -105,7 +105,8 @@ def test_the_kernels_both_stages_call_are_compiled_first_and_the_stages_reuse_th
                          cwd=ROOT)
     assert out.returncode == 0, out.stderr
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert {"capsule_contact", "apart_impact", "centreline_meets", "_orient3d_exact"} <= set(got["shared"])
+    assert {"capsule_contact", "apart_impact", "centreline_meets", "_orient3d_exact",
+            "capsule_contact_frame"} <= set(got["shared"])
     assert "stage_block" in got["stages"] and "trap_block" in got["stages"]
     ours = {name for name in got["shared"] if "<locals>" not in name}  # numba's own helpers compile per caller
     assert not ours & set(got["stages"])  # nothing of theirs compiled again for the stages

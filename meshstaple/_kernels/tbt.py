@@ -53,7 +53,7 @@ from meshstaple._kernels.traps import trap_holds
 
 __all__ = [
     "Body", "Pair", "Layout", "Director", "Sampling", "COLUMNS", "DETAIL", "WEIGHTINGS", "counter_layout",
-    "director_layout", "stage_block", "trap_block", "STAGES", "compile_shared", "compile_stages", "tbt_samples",
+    "director_layout", "stage_block", "trap_block", "STAGES", "compile_ahead", "compile_stages", "tbt_samples",
     "tbt_detail", "overlaps_at", "throw_distances", "engaged_at", "traps_at",
 ]
 
@@ -561,23 +561,29 @@ def _run_block(pair, smp, director, bounce, trap, key, first, out, detail, per):
 STAGES = ("placement", "trap")
 
 
-def compile_shared(pair):
-    """Compile (or load) the two kernels both stages call: the engine's first contact and the crossing test.
+def compile_ahead(pair):
+    """Compile (or load) what a first run's helper compiles before the trap stage, for the run to load.
 
-    :func:`compile_stages` compiles them ahead of the trap stage. numba
-    compiles a kernel's callees depth-first, as it types the calls, and
-    caches each when it is done; a first run whose helper process compiles
-    the trap stage while the run compiles the placement stages
-    (:mod:`meshstaple.model.aside`) then finds them in the cache instead of
-    compiling them in both processes. The signatures are those of the
-    stages' calls: ``pair_contact`` (the engine, the pair by reference, the
-    rotation 9-tuple, six coordinates and the floor, the flag ``apart``)
-    and ``branch_meets`` (the rule and sixteen coordinates).
+    The two kernels both stages call, the engine's first contact and the
+    crossing test, and the engine's contact frame, which only the
+    placement stages call, last of their kernels. numba compiles a
+    kernel's callees depth-first, as it types the calls, and caches each
+    when it is done; a first run whose helper process compiles the trap
+    stage while the run compiles the placement stages
+    (:mod:`meshstaple.model.aside`) then finds these in the cache when it
+    reaches them, instead of compiling them in both processes (the shared
+    two) or in the longer process (the frame). The signatures are those of
+    the stages' calls: ``pair_contact`` (the engine, the pair by reference,
+    the rotation 9-tuple, six coordinates and the floor, the flag
+    ``apart``), ``branch_meets`` (the rule and sixteen coordinates) and
+    ``contact_frame`` (the engine, the pair, the rotation, seven
+    coordinates, the segment and triangle indices).
     """
     f8 = types.float64
-    ENGINES.kernel(pair_contact, pair.engine).compile(
-        (typeof(pair.engine), reference_type(typeof(pair)), types.UniTuple(f8, 9)) + (f8,) * 7 + (types.boolean,))
+    posed = (typeof(pair.engine), reference_type(typeof(pair)), types.UniTuple(f8, 9))
+    ENGINES.kernel(pair_contact, pair.engine).compile(posed + (f8,) * 7 + (types.boolean,))
     CROSSINGS.kernel(branch_meets, pair.crossing).compile((typeof(pair.crossing),) + (f8,) * 16)
+    ENGINES.kernel(contact_frame, pair.engine).compile(posed + (f8,) * 7 + (types.int64,) * 2)
 
 
 def compile_stages(pair, smp, director, bounce, trap, stages=STAGES):
@@ -585,7 +591,7 @@ def compile_stages(pair, smp, director, bounce, trap, stages=STAGES):
 
     ``stages``: ``placement`` (:func:`stage_block`, stages 1-4) and/or
     ``trap`` (:func:`trap_block`, stage 5, only where ``smp.need_bounce``,
-    after :func:`compile_shared`); the arguments are those of
+    after :func:`compile_ahead`); the arguments are those of
     :func:`tbt_samples`, so the kernels are the ones its run will call.
     """
     out = np.zeros((0, len(COLUMNS)))
@@ -594,7 +600,7 @@ def compile_stages(pair, smp, director, bounce, trap, stages=STAGES):
     if "placement" in stages:
         stage_block(pair, smp, director, key, 0, out, contacts, ints, owner, None, 0)
     if "trap" in stages and smp.need_bounce:
-        compile_shared(pair)
+        compile_ahead(pair)
         trap_block(pair, smp, director, bounce, trap, key, 0, out, contacts, ints, owner, 0, None, 0)
 
 

@@ -645,11 +645,13 @@ class ThrowBounceTangle:
                 stages: tuple[str, ...] = kt.STAGES) -> None:
         """Compile (or load from the cache) the kernels :meth:`run` calls for ``outputs``, running none.
 
-        ``stages``: of :data:`meshstaple._kernels.tbt.STAGES`. The job of a
-        first run's helper process (:mod:`meshstaple.model.aside`), on
-        :meth:`aside_stages`.
+        ``stages``: of :data:`meshstaple._kernels.tbt.STAGES`; the chunks'
+        sums (:func:`~meshstaple._kernels.sums.moment_sums`) are compiled
+        with any of them. The job of a first run's helper process
+        (:mod:`meshstaple.model.aside`), on :meth:`aside_stages`.
         """
         kt.compile_stages(*self.kernel_arguments(particle, 1.0, outputs), stages=stages)
+        moment_sums(np.zeros((0, len(kt.COLUMNS))))
 
     @staticmethod
     def aside_stages(outputs: tuple[str, ...]) -> tuple[str, ...]:
@@ -657,8 +659,9 @@ class ThrowBounceTangle:
 
         The trap stage where ``outputs`` need it, else the placement stages.
         The trap stage calls the placement stages' first contact and
-        crossing test, and the helper compiles those first
-        (:func:`~meshstaple._kernels.tbt.compile_shared`), so the run,
+        crossing test, and the helper compiles those first, with the
+        placement stages' contact frame
+        (:func:`~meshstaple._kernels.tbt.compile_ahead`), so the run,
         compiling the placement stages meanwhile, loads them from the
         helper's cache; the other way round each process compiled most of
         them (measured in docs/performance.md, "First run").
@@ -723,7 +726,6 @@ class ThrowBounceTangle:
         def kernel(key, n):
             if waiting:  # the first chunk, where compiling is counted: this process's stages, then the helper's
                 kt.compile_stages(*args, stages=own)  # a compile here starts the helper, if none started
-                moment_sums(np.zeros((0, len(kt.COLUMNS))))  # and the chunks' sums (Accumulator), meanwhile
                 waiting.pop().wait()
             return kt.tbt_samples(*args, key, n)
 
