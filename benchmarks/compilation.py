@@ -5,9 +5,9 @@ fresh process with an empty numba cache:
 
 1. **As a user gets it** (the target of issue 12): the default config
    (200,000 samples of each stage), the default threads, both cores. On a
-   first run a helper process compiles the TBT trap stage while the run
-   compiles and runs V_ex and compiles the placement stages and the chunks'
-   sums (:mod:`meshstaple.model.aside`). Wall time, CPU of the run and its
+   first run a helper process compiles the TBT trap stage and the chunks'
+   sums while the run compiles and runs V_ex and compiles the placement
+   stages (:mod:`meshstaple.model.aside`). Wall time, CPU of the run and its
    helper, and the run table's ``of which compiling kernels`` line.
 2. **The breakdown, on one core** (the process pinned to one CPU, so that no
    helper starts and every compile happens in one process, one after
