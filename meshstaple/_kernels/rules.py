@@ -63,7 +63,7 @@ class Rule:
 
 
 class Family:
-    """A named set of rules, with dispatchers usable inside compiled code.
+    """A named set of rules, with operations that compiled code calls on any of them.
 
     Parameters
     ----------
