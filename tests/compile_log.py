@@ -9,3 +9,12 @@ class Count(event.Listener):
     def on_end(self, ev): pass
 event.register("numba:compile", Count())
 """
+
+
+def compiled_twice(names: list[str]) -> list[str]:
+    """Our kernels among the recorded compiles that were compiled more than once (a literal argument, say).
+
+    numba's own helpers (qualified names with ``<locals>``) compile once per caller and are left out.
+    """
+    ours = [name for name in names if "<locals>" not in name]
+    return sorted(name for name in set(ours) if ours.count(name) > 1)

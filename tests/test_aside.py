@@ -15,7 +15,7 @@ import pytest
 from meshstaple.model import aside
 from meshstaple.model.aside import CompileAside
 from meshstaple.model.tbt import ThrowBounceTangle
-from tests.compile_log import RECORD_COMPILES
+from tests.compile_log import RECORD_COMPILES, compiled_twice
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -84,7 +84,7 @@ def test_on_a_first_run_the_helper_compiles_the_trap_stage_and_this_process_load
     assert results[0] == results[1]
 
 
-# compile_ahead compiles the kernels both stages call, and the contact frame, with the signatures the stages call them with
+# compile_ahead compiles the kernels both stages call, and the contact frame, with the stages' signatures
 _SHARED_FIRST = RECORD_COMPILES + """
 import meshstaple as ms
 from meshstaple._kernels import tbt as kt
@@ -111,8 +111,7 @@ def test_the_kernels_both_stages_call_are_compiled_first_and_the_stages_reuse_th
     ours = {name for name in got["shared"] if "<locals>" not in name}  # numba's own helpers compile per caller
     assert not ours & set(got["stages"])  # nothing of theirs compiled again for the stages
     # and no kernel of ours twice: a literal argument (count = 0 before a loop) compiles a second specialization
-    every = [name for name in got["shared"] + got["stages"] if "<locals>" not in name]
-    assert sorted(name for name in set(every) if every.count(name) > 1) == []
+    assert compiled_twice(got["shared"] + got["stages"]) == []
 
 
 @pytest.mark.parametrize("outputs, stages", [(("p_v", "p_e", "p_et", "p_t", "phi_t"), ("trap",)),

@@ -10,7 +10,7 @@ import numba
 from numba.core import event
 
 from meshstaple._kernels.compiling import MESSAGE, _Announcer
-from tests.compile_log import RECORD_COMPILES
+from tests.compile_log import RECORD_COMPILES, compiled_twice
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,9 +63,8 @@ for name in ("tbt", "traps", "bounces", "toi", "nets", "crossings"):
     for attr, obj in vars(mod).items():
         if isinstance(obj, CPUDispatcher) and obj.signatures and obj.py_func.__module__ == mod.__name__:
             compiled.append(name + "." + attr)
-ours = [name for name in compiles if "<locals>" not in name]  # numba's own helpers compile per caller
-print(json.dumps({"code": code, "stderr": err.getvalue(), "table": table.getvalue(), "compiles": len(compiles),
-                  "tbt_compiled": compiled, "twice": sorted(n for n in set(ours) if ours.count(n) > 1)}))
+print(json.dumps({"code": code, "stderr": err.getvalue(), "table": table.getvalue(), "compiles": compiles,
+                  "tbt_compiled": compiled}))
 """
 
 
@@ -75,7 +74,7 @@ def test_vex_alone_compiles_no_tbt_kernel_and_announces_exactly_its_compiles():
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["code"] == 0
     assert res["tbt_compiled"] == []
-    assert res["twice"] == []  # no kernel compiled a second time, e.g. for a literal argument
+    assert compiled_twice(res["compiles"]) == []  # no kernel compiled a second time, e.g. for a literal argument
     lines = [ln for ln in res["stderr"].splitlines() if MESSAGE in ln]
     assert len(lines) == (1 if res["compiles"] else 0)
     # the table says how much of the wall time went to compiling, exactly when there was a compile

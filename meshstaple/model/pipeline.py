@@ -189,7 +189,7 @@ def run_particle(particle: Particle, config: Config, progress=None) -> RunResult
 
         tbt = ThrowBounceTangle.from_spec(model, sampling)
         tbt.check(particle)  # bad readings fail before V_ex runs
-        # on a first run, a second process compiles the trap stage while V_ex and the placement stages compile here
+        # on a first run, a second process compiles the stages aside_stages names while V_ex and the rest compile here
         helper = CompileAside(tbt.compile, particle, outputs, tbt.aside_stages(outputs))
     try:
         return _run_stages(particle, config, stages, helper, t0, progress)
