@@ -12,6 +12,7 @@ from pathlib import Path
 import numba
 import pytest
 
+from meshstaple._kernels.jit import PYTHON_CALLER
 from meshstaple.model import aside
 from meshstaple.model.aside import CompileAside
 from meshstaple.model.tbt import ThrowBounceTangle
@@ -80,6 +81,7 @@ def test_on_a_first_run_the_helper_compiles_the_trap_stage_and_this_process_load
     assert {"stage_block", "sample_placement", "_throws", "piece_point"} <= set(cold["compiles"])
     assert not {"trap_block", "sector", "crossing_escape", "moment_sums"} & set(cold["compiles"])
     assert warm["compiles"] == []
+    assert not [name for name in cold["compiles"] if PYTHON_CALLER in name]  # Python called entries only (jit.py)
     results = [json.loads((tmp_path / f"run{k}.json").read_text())["results"] for k in range(2)]
     assert results[0] == results[1]
 

@@ -26,7 +26,7 @@ from meshstaple._kernels import capsules
 from meshstaple._kernels.overlap import matrix9
 from meshstaple._kernels.rotations import uniform_rotations
 from meshstaple.engine.capsule import CapsuleBackend
-from meshstaple.model.tbt import capsule_pair
+from meshstaple.model.tbt import capsule_pair, overlapping
 from meshstaple.particle import barbed_staple, staple, zshape
 from tests.base_reading import base_model
 
@@ -78,6 +78,7 @@ def test_stages_equal_engine_queries_on_random_and_grazing_poses(name):
             s = kt.throw_distances(pair, rot[k], tr[k], u[k][None], math.inf)[0]
             assert s == toi.distance[k] or (math.isinf(s) and math.isinf(toi.distance[k]))
             assert kt.engaged_at(pair, rot[k], tr[k])[0] == eng[k]
+        assert [overlapping(p, rot[k], tr[k]) for k in range(20)] == ov[:20].tolist()  # the public stage function
     # the grazing set really touches: half its poses sit within 1e-12 of contact
     rot, tr, u = grazing_poses(p, 500, 2)
     gap = ENGINE.overlap(p, p, rot, tr).distance

@@ -7,6 +7,7 @@ import pytest
 from numba.core import errors, event
 
 from meshstaple._kernels.rules import Family
+from tests.compile_log import CompileNames
 
 
 def scale(rule, x):
@@ -46,17 +47,6 @@ def apply(rule, x):
     return scale(rule, x)
 
 
-class _Compiles(event.Listener):
-    def __init__(self):
-        self.names = []
-
-    def on_start(self, ev):
-        self.names.append(ev.data["dispatcher"].py_func.__qualname__)
-
-    def on_end(self, ev):
-        pass
-
-
 def test_each_rule_runs_its_own_kernel():
     assert apply(Double(1.5), 2.0) == 6.0
     assert apply(Shift(1.0), 2.0) == 3.0
@@ -79,7 +69,7 @@ def test_a_call_compiles_the_caller_and_the_rule_kernel_only():
     def caller(rule, x):
         return scale(rule, x) + 1.0
 
-    listener = _Compiles()
+    listener = CompileNames()
     event.register("numba:compile", listener)
     try:
         assert caller(Triple(0.5), 4.0) == 7.0

@@ -18,10 +18,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import dot, orthonormal_pair
+from meshstaple._kernels.jit import kernel
 from meshstaple._kernels.rules import Family
 from meshstaple._kernels.sampling import uniform, unit_vector
 
@@ -38,7 +38,7 @@ def bounce_direction(rule, key, counter, nx, ny, nz, ux, uy, uz):
 BOUNCES = Family("model.bounce", bounce_direction)
 
 
-@nb.njit(cache=True)
+@kernel
 def cone_direction(ax, ay, az, cos_half, u1, u2):
     """Uniform direction in the cone of half-angle acos(cos_half) about unit a, from two uniforms.
 
@@ -71,7 +71,7 @@ class NormalCone(NamedTuple):
 
 
 @BOUNCES.rule("hemisphere", Hemisphere, uniforms=2)
-@nb.njit(cache=True)
+@kernel
 def hemisphere(rule, key, counter, nx, ny, nz, ux, uy, uz):
     """A uniform direction, flipped into the hemisphere b . n >= 0."""
     bx, by, bz = unit_vector(uniform(key, counter), uniform(key, counter + np.uint64(1)))
@@ -81,7 +81,7 @@ def hemisphere(rule, key, counter, nx, ny, nz, ux, uy, uz):
 
 
 @BOUNCES.rule("reflection_cone", ReflectionCone, uniforms=2 * REFLECTION_TRIES)
-@nb.njit(cache=True)
+@kernel
 def reflection_cone(rule, key, counter, nx, ny, nz, ux, uy, uz):
     """Uniform in the cone about the reflection of u, restricted to b . n >= 0 by rejection."""
     un = dot(ux, uy, uz, nx, ny, nz)
@@ -97,7 +97,7 @@ def reflection_cone(rule, key, counter, nx, ny, nz, ux, uy, uz):
 
 
 @BOUNCES.rule("normal_cone", NormalCone, uniforms=2)
-@nb.njit(cache=True)
+@kernel
 def normal_cone(rule, key, counter, nx, ny, nz, ux, uy, uz):
     """Uniform in the cone about the contact normal n."""
     return cone_direction(nx, ny, nz, rule.cos_half, uniform(key, counter), uniform(key, counter + np.uint64(1)))

@@ -36,6 +36,7 @@ from meshstaple._kernels.engines import (
     pair_work,
 )
 from meshstaple._kernels.intervals import coverage_end, keep_interval, pair_interval
+from meshstaple._kernels.jit import kernel
 from meshstaple._kernels.nets import pose_engagement
 from meshstaple._kernels.overlap import chains_overlap, pose_point, pose_segment
 from meshstaple._kernels.toi import apart_impact, chain_impact, impact_contact, pair_ball
@@ -43,7 +44,7 @@ from meshstaple._kernels.toi import apart_impact, chain_impact, impact_contact, 
 __all__ = ["recontact", "crossing_escape", "crossing_work", "backbone_engagement"]
 
 
-@nb.njit(cache=True)
+@kernel
 def recontact(pair, r, tx, ty, tz, bx, by, bz):
     """First renewed contact along b: (s_c, segment of 1, segment of 2); (inf, -1, -1) if none.
 
@@ -78,7 +79,7 @@ def recontact(pair, r, tx, ty, tz, bx, by, bz):
     return best, bi, bj
 
 
-@nb.njit(cache=True)
+@kernel
 def crossing_escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
     """Translation along b at which the branch-net engagement of the backbones is lost, s_e (0 if not engaged)."""
     one = pair.one
@@ -134,14 +135,14 @@ def backbone_engagement(pair, r, tx, ty, tz):
 
 
 @ENGINES.rule("capsule", Capsules, operation=pair_overlaps)
-@nb.njit(cache=True)
+@kernel
 def capsule_overlaps(engine, pair, r, tx, ty, tz):
     return chains_overlap(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, r, tx, ty, tz,
                           pair.rho, pair.reach)
 
 
 @ENGINES.rule("capsule", Capsules, operation=pair_contact)
-@nb.njit(cache=True)
+@kernel
 def capsule_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
     if floor == -np.inf and apart:
         return apart_impact(pair.one.segs, pair.one.spheres, pair.two.segs, pair.two.spheres, pair.tau2, r,
@@ -153,31 +154,31 @@ def capsule_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
 
 
 @ENGINES.rule("capsule", Capsules, operation=contact_frame)
-@nb.njit(cache=True)
+@kernel
 def capsule_contact_frame(engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j):
     return impact_contact(pair.one.segs, pair.two.segs, r, tx, ty, tz, ux, uy, uz, s, i, j, pair.one.radius)
 
 
 @ENGINES.rule("capsule", Capsules, operation=pair_engagement)
-@nb.njit(cache=True)
+@kernel
 def capsule_engagement(engine, pair, r, tx, ty, tz):
     return backbone_engagement(pair, r, tx, ty, tz)
 
 
 @ENGINES.rule("capsule", Capsules, operation=pair_escape)
-@nb.njit(cache=True)
+@kernel
 def capsule_escape(engine, pair, r, tx, ty, tz, bx, by, bz, los, his, start):
     return crossing_escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start)
 
 
 @ENGINES.rule("capsule", Capsules, operation=pair_work)
-@nb.njit(cache=True)
+@kernel
 def capsule_work(engine, pair):
     return crossing_work(pair)
 
 
 @ENGINES.rule("capsule", Capsules, operation=edge_recontact)
-@nb.njit(cache=True)
+@kernel
 def capsule_edge_recontact(engine, pair, r, tx, ty, tz, bx, by, bz, edges, s_c):
     """A pair of segment e of 1 (e in ``edges``) and any segment of 2 first touches again by s_c."""
     one = pair.one.segs

@@ -24,11 +24,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import cross, dot, segment_crosses_triangle, segment_triangle_dist2
 from meshstaple._kernels.intervals import crossing_interval, surface_interval
+from meshstaple._kernels.jit import kernel
 from meshstaple._kernels.rules import Family
 
 __all__ = ["CROSSINGS", "Centreline", "Surface", "branch_meets", "branch_interval"]
@@ -56,20 +56,20 @@ class Surface(NamedTuple):
 
 
 @CROSSINGS.rule("centreline", Centreline)
-@nb.njit(cache=True)
+@kernel
 def centreline_meets(rule, px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz, radius):
     """Exact centreline crossing; tau its parameter along the segment."""
     return segment_crosses_triangle(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz)
 
 
 @CROSSINGS.rule("centreline", Centreline, operation=branch_interval)
-@nb.njit(cache=True)
+@kernel
 def centreline_interval(rule, px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, radius):
     return crossing_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz)
 
 
 @CROSSINGS.rule("surface", Surface)
-@nb.njit(cache=True)
+@kernel
 def surface_meets(rule, px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz, radius):
     """Segment-triangle distance below the radius; tau where the segment's line meets the plane."""
     d2 = segment_triangle_dist2(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz)
@@ -83,6 +83,6 @@ def surface_meets(rule, px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, 
 
 
 @CROSSINGS.rule("surface", Surface, operation=branch_interval)
-@nb.njit(cache=True)
+@kernel
 def surface_crossing_interval(rule, px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, radius):
     return surface_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, radius)

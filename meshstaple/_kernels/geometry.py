@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
+
+from meshstaple._kernels.jit import entry, kernel
 
 FASTMATH = False
 
@@ -22,19 +23,19 @@ _SPLITTER = 2.0 ** 27 + 1.0
 _O3D_BOUND = (7.0 + 56.0 * _EPS) * _EPS
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def cross(ax, ay, az, bx, by, bz):
     """a x b."""
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def dot(ax, ay, az, bx, by, bz):
     """a . b."""
     return ax * bx + ay * by + az * bz
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@entry(fastmath=FASTMATH)
 def point_segment_dist2(px, py, pz, ax, ay, az, bx, by, bz):
     """Squared distance from point p to segment [a, b]; robust for a == b."""
     ex = bx - ax
@@ -57,7 +58,7 @@ def point_segment_dist2(px, py, pz, ax, ay, az, bx, by, bz):
     return dx * dx + dy * dy + dz * dz
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def segment_segment_closest_xyz(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):
     """Closest points of segments [p0, p1] and [q0, q1], from scalar coordinates.
 
@@ -122,7 +123,7 @@ def segment_segment_closest_xyz(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x
     return bs, bt, best
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@entry(fastmath=FASTMATH)
 def segment_segment_closest(p0, p1, q0, q1):
     """Closest points of segments [p0, p1] and [q0, q1] given as (3,) arrays.
 
@@ -132,7 +133,7 @@ def segment_segment_closest(p0, p1, q0, q1):
                                        q0[0], q0[1], q0[2], q1[0], q1[1], q1[2])
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@entry(fastmath=FASTMATH)
 def segment_segment_dist2(p0, p1, q0, q1):
     """Squared closest distance between two segments."""
     return segment_segment_closest(p0, p1, q0, q1)[2]
@@ -141,7 +142,7 @@ def segment_segment_dist2(p0, p1, q0, q1):
 # -- exact orientation ---------------------------------------------------------
 
 
-@nb.njit(cache=True)
+@kernel
 def _two_sum(a, b):
     x = a + b
     bv = x - a
@@ -149,7 +150,7 @@ def _two_sum(a, b):
     return x, (a - av) + (b - bv)
 
 
-@nb.njit(cache=True)
+@kernel
 def _two_diff(a, b):
     x = a - b
     bv = a - x
@@ -157,7 +158,7 @@ def _two_diff(a, b):
     return x, (a - av) + (bv - b)
 
 
-@nb.njit(cache=True)
+@kernel
 def _two_prod(a, b):
     x = a * b
     c = _SPLITTER * a
@@ -172,7 +173,7 @@ def _two_prod(a, b):
     return x, alo * blo - err
 
 
-@nb.njit(cache=True)
+@kernel
 def _grow(h, n, b):
     """Add double b to the nonoverlapping expansion h[:n] in place; new length.
 
@@ -196,7 +197,7 @@ def _grow(h, n, b):
 _PERMS = np.array([[0, 1, 2, 1], [1, 2, 0, 1], [2, 0, 1, 1], [0, 2, 1, -1], [2, 1, 0, -1], [1, 0, 2, -1]])
 
 
-@nb.njit(cache=True)
+@kernel
 def _orient3d_exact(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
     """Exact sign of det[a - d, b - d, c - d] in expansion arithmetic."""
     hi = np.empty((3, 3))
@@ -235,7 +236,7 @@ def _orient3d_exact(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
     return 0
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def orient3d(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
     """Orientation of d against the plane of a, b, c, exact in sign.
 
@@ -271,7 +272,7 @@ def orient3d(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz):
     return det, _orient3d_exact(ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz)
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def segment_crosses_triangle(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """Does the segment [p, q] cross the closed triangle (a, b, c)? Exact.
 
@@ -302,7 +303,7 @@ def segment_crosses_triangle(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx,
 # -- triangles ---------------------------------------------------------------
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def point_triangle_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """Squared distance from point p to the closed triangle (a, b, c).
 
@@ -337,7 +338,7 @@ def point_triangle_dist2(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
     return best
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def segment_triangle_dist2(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, cy, cz):
     """Squared distance between segment [p, q] and the closed triangle (a, b, c).
 
@@ -354,7 +355,7 @@ def segment_triangle_dist2(px, py, pz, qx, qy, qz, ax, ay, az, bx, by, bz, cx, c
     return best
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def triangle_solid_angle(ax, ay, az, bx, by, bz, cx, cy, cz):
     """Signed solid angle of triangle (a, b, c) seen from the origin.
 
@@ -372,7 +373,7 @@ def triangle_solid_angle(ax, ay, az, bx, by, bz, cx, cy, cz):
     return 2.0 * math.atan2(num, den)
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def orthonormal_pair(ax, ay, az):
     """Two unit vectors p, q that complete the unit vector a to a right-handed orthonormal basis (q = a x p)."""
     if abs(ax) < 0.9:
@@ -390,7 +391,7 @@ def orthonormal_pair(ax, ay, az):
 # -- rays from the origin --------------------------------------------------------
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def ray_sphere(ux, uy, uz, cx, cy, cz, r):
     """Interval [lo, hi] of s with |s u - c| <= r, for unit u; (inf, -inf) if empty.
 
@@ -414,7 +415,7 @@ def ray_sphere(ux, uy, uz, cx, cy, cz, r):
     return lo, c2 / lo
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def ray_cylinder(ux, uy, uz, cx, cy, cz, ex, ey, ez, r):
     """Interval of s where s u lies in the solid cylinder of radius r on [c, c + e].
 
@@ -469,7 +470,7 @@ def ray_cylinder(ux, uy, uz, cx, cy, cz, ex, ey, ez, r):
     return lo, hi
 
 
-@nb.njit(cache=True, fastmath=FASTMATH)
+@kernel(fastmath=FASTMATH)
 def clip_slab(lo, hi, ud, a, b):
     """Intersect [lo, hi] with {s : a <= s ud <= b}."""
     if ud > 0.0:

@@ -35,6 +35,7 @@ import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import clip_slab, cross, dot, ray_cylinder, ray_sphere
+from meshstaple._kernels.jit import kernel
 
 _EPS = 2.0 ** -52
 
@@ -85,7 +86,7 @@ def _edge_clip(lo, hi, ux, uy, uz, nx, ny, nz, vx, vy, vz, wx, wy, wz, gx, gy, g
     return clip_slab(lo, hi, dot(ux, uy, uz, mx, my, mz), dot(mx, my, mz, vx, vy, vz) - grow * ml, np.inf)
 
 
-@nb.njit(cache=True)
+@kernel
 def polygon_interval(ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz, nx, ny, nz, half, grow):
     r"""Interval of s where s u lies in the prism of half-height ``half`` over a convex planar polygon.
 
@@ -117,7 +118,7 @@ def polygon_interval(ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, dx, dy, dz,
     return lo, hi
 
 
-@nb.njit(cache=True)
+@kernel
 def pair_interval(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux, uy, uz, rho, tau2):
     r"""Interval of s with :math:`\operatorname{dist}([a_0, a_1], [b_0, b_1] + s u) \le \rho`.
 
@@ -180,7 +181,7 @@ def pair_interval(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux
     return lo, hi
 
 
-@nb.njit(cache=True)
+@kernel
 def crossing_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz):
     r"""Interval of s where the segment :math:`[p, q] + s u` crosses the triangle (a, b, c).
 
@@ -233,7 +234,7 @@ def crossing_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz
     return lo, hi
 
 
-@nb.njit(cache=True)
+@kernel
 def _face_interval(xx, xy, xz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r):
     """Interval of s where the point x + s u lies in the triangle's prism of half-height r."""
     nx, ny, nz = cross(bx - ax, by - ay, bz - az, cx - ax, cy - ay, cz - az)
@@ -244,7 +245,7 @@ def _face_interval(xx, xy, xz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r
                             cz - xz, cx - xx, cy - xy, cz - xz, nx / nl, ny / nl, nz / nl, r, 0.0)
 
 
-@nb.njit(cache=True)
+@kernel
 def surface_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz, cx, cy, cz, r):
     r"""Interval of s where :math:`\operatorname{dist}([p, q] + s u, T) \le r`, T = (a, b, c).
 
@@ -271,7 +272,7 @@ def surface_interval(px, py, pz, qx, qy, qz, ux, uy, uz, ax, ay, az, bx, by, bz,
     return lo, hi
 
 
-@nb.njit(cache=True)
+@kernel
 def coverage_end(los, his, start, count, eps):
     """End of the union of intervals that grows from those holding s = 0 (0 if none does).
 

@@ -26,6 +26,7 @@ import math
 import numba as nb
 import numpy as np
 
+from meshstaple._kernels.jit import entry
 from meshstaple._kernels.nets import pose_engagement
 from meshstaple._kernels.overlap import chain_min_dist2
 from meshstaple._kernels.traps import lost_engagement, renewed_contact
@@ -50,7 +51,7 @@ def _relative(ra, ca, rb, cb):
     return r, t, (-ra[6], -ra[7], -ra[8])
 
 
-@nb.njit(cache=True, nogil=True)
+@entry(nogil=True)
 def links_block(pair, rot1, pos1, rot2, pos2, pairs, start, stop, engaged, hangs, gap):
     """Pairs ``start..stop-1`` of ``pairs`` (P, 2): i of set 1 (``pair.one``), j of set 2 (``pair.two``).
 

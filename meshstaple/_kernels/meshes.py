@@ -75,6 +75,7 @@ from meshstaple._kernels.engines import (
 )
 from meshstaple._kernels.geometry import cross, dot, orthonormal_pair, ray_sphere, segment_segment_closest_xyz
 from meshstaple._kernels.intervals import coverage_end, keep_interval, pair_interval, polygon_interval
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.overlap import chains_overlap, matrix9, pose_point
 from meshstaple._kernels.toi import chain_impact, impact_contact
 
@@ -299,7 +300,7 @@ def _vertex_face_pieces(lo, hi, piece, first, verts, face, vertex_of_a, ux, uy, 
     return lo, hi, piece
 
 
-@nb.njit(cache=True)
+@kernel
 def triangle_pair_interval(a, b, ux, uy, uz, grow):
     r"""Interval of s where the triangle b + s u meets the triangle a, and the piece that bounds it below.
 
@@ -474,7 +475,7 @@ def _leaf_intervals(tree1, i, tree2, j, r, tx, ty, tz, ux, uy, uz, basis, grow, 
     return k
 
 
-@nb.njit(cache=True)
+@kernel
 def _meeting_from(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, floor, lower, best, grow, found, ids, ends):
     """:func:`first_meeting` below one pair of roots; ``found`` (f1, piece, f2) is updated with a nearer meeting.
 
@@ -537,7 +538,7 @@ def _piece_line(tree1, p1, tree2, p2, segs, r_out, tau_out, r, tx, ty, tz, ux, u
                          ux, uy, uz, 2.0 * r_out, tau_out[i, j])
 
 
-@nb.njit(cache=True)
+@kernel
 def first_meeting(tree1, tree2, r, tx, ty, tz, ux, uy, uz, floor, lower, best, grow, segs, r_out, tau_out):
     """Least s >= 0 where posed soup 2 moving along u meets soup 1, among pairs whose interval ends beyond ``floor``.
 
@@ -573,7 +574,7 @@ _NO_SEGS = np.zeros((0, 2, 3))
 _NO_TAU = np.zeros((0, 0))
 
 
-@nb.njit(cache=True)
+@kernel
 def _walk(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, grow, mode, los, his, start, count, ids, ends):
     """Every triangle pair below a pair of roots whose interval along u is admissible, by ``mode``.
 
@@ -614,7 +615,7 @@ def _walk(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, grow, mode, los
     return -1, -1, count
 
 
-@nb.njit(cache=True)
+@kernel
 def soups_meet(tree1, tree2, r, tx, ty, tz, grow, strict, segs, r_out, tau_out):
     """Does posed soup 2 meet soup 1: some triangle pair whose interval along x holds s = 0?
 
@@ -638,7 +639,7 @@ def soups_meet(tree1, tree2, r, tx, ty, tz, grow, strict, segs, r_out, tau_out):
     return -1, -1
 
 
-@nb.njit(cache=True)
+@kernel
 def soup_intervals(tree1, tree2, r, tx, ty, tz, ux, uy, uz, grow, los, his, start, count):
     """Append to the lists every triangle-pair interval along u that reaches s >= 0; the new count.
 
@@ -658,7 +659,7 @@ def soup_intervals(tree1, tree2, r, tx, ty, tz, ux, uy, uz, grow, los, his, star
 
 
 @ENGINES.rule("mesh", Meshes, operation=pair_overlaps)
-@nb.njit(cache=True)
+@kernel
 def mesh_overlaps(engine, pair, r, tx, ty, tz):
     if not tx * tx + ty * ty + tz * tz < pair.reach * pair.reach:
         return False
@@ -674,7 +675,7 @@ def mesh_overlaps(engine, pair, r, tx, ty, tz):
 
 
 @ENGINES.rule("mesh", Meshes, operation=pair_contact)
-@nb.njit(cache=True)
+@kernel
 def mesh_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
     """(s, 16 f1 + piece, f2) in tree indices; (inf, -1, -1) on a miss (``apart`` changes nothing here)."""
     lo, hi = ray_sphere(ux, uy, uz, -tx, -ty, -tz, pair.reach)
@@ -707,7 +708,7 @@ def mesh_contact(engine, pair, r, tx, ty, tz, ux, uy, uz, floor, apart):
 
 
 @ENGINES.rule("mesh", Meshes, operation=contact_frame)
-@nb.njit(cache=True)
+@kernel
 def mesh_contact_frame(engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j):
     """Point on 1 and normal (1 to 2, against u) of the piece the throw entered by (the wire's: ``wire_normals``)."""
     if i < 0:
@@ -751,7 +752,7 @@ def mesh_contact_frame(engine, pair, r, tx, ty, tz, ux, uy, uz, s, i, j):
     return px, py, pz, nx, ny, nz
 
 
-@nb.njit(cache=True)
+@kernel
 def _solid_meets_net(engine, r, tx, ty, tz, forward):
     """First (solid triangle, net triangle) pair that meets: solid 2 against nets of 1, or solid 1 against nets of 2.
 
@@ -767,7 +768,7 @@ def _solid_meets_net(engine, r, tx, ty, tz, forward):
 
 
 @ENGINES.rule("mesh", Meshes, operation=pair_engagement)
-@nb.njit(cache=True)
+@kernel
 def mesh_engagement(engine, pair, r, tx, ty, tz):
     if not engine.solid:
         return backbone_engagement(pair, r, tx, ty, tz)
@@ -783,7 +784,7 @@ def mesh_engagement(engine, pair, r, tx, ty, tz):
 
 
 @ENGINES.rule("mesh", Meshes, operation=pair_escape)
-@nb.njit(cache=True)
+@kernel
 def mesh_escape(engine, pair, r, tx, ty, tz, bx, by, bz, los, his, start):
     if not engine.solid:
         return crossing_escape(pair, r, tx, ty, tz, bx, by, bz, los, his, start)
@@ -796,7 +797,7 @@ def mesh_escape(engine, pair, r, tx, ty, tz, bx, by, bz, los, his, start):
 
 
 @ENGINES.rule("mesh", Meshes, operation=pair_work)
-@nb.njit(cache=True)
+@kernel
 def mesh_work(engine, pair):
     if not engine.solid:
         return crossing_work(pair)
@@ -805,7 +806,7 @@ def mesh_work(engine, pair):
 
 
 @ENGINES.rule("mesh", Meshes, operation=edge_recontact)
-@nb.njit(cache=True)
+@kernel
 def mesh_edge_recontact(engine, pair, r, tx, ty, tz, bx, by, bz, edges, s_c):
     """The renewed contact at s_c is made by a triangle of 1 nearest a backbone segment among ``edges``."""
     s, i, j = mesh_contact(engine, pair, r, tx, ty, tz, bx, by, bz, pair.eps, False)
@@ -818,7 +819,7 @@ def mesh_edge_recontact(engine, pair, r, tx, ty, tz, bx, by, bz, edges, s_c):
     return False
 
 
-@nb.njit(cache=True)
+@entry
 def solid_net_flags(tree1, nets1, tree2, nets2, grow, rotations, translations):
     """(k,) forward and (k,) backward: solid 2 meets a net of 1, solid 1 meets a net of 2, for k poses of 2.
 

@@ -21,6 +21,7 @@ import numba as nb
 import numpy as np
 
 from meshstaple._kernels.crossings import branch_meets
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.overlap import matrix9, pose_point, pose_segment
 
 
@@ -39,7 +40,7 @@ def _tally(n, limit, seg, tri, tau, fs, ft, fa, out_seg, out_tri, out_tau):
     return n + 1, fs, ft, fa
 
 
-@nb.njit(cache=True)
+@kernel
 def _forward(segs2, tris1, r, tx, ty, tz, crossing, radius, out_seg, out_tri, out_tau, limit):
     """Posed segments of 2 against fixed triangles of 1.
 
@@ -64,7 +65,7 @@ def _forward(segs2, tris1, r, tx, ty, tz, crossing, radius, out_seg, out_tri, ou
     return n, fs, ft, fa
 
 
-@nb.njit(cache=True)
+@kernel
 def _backward(segs1, tris2, r, tx, ty, tz, crossing, radius, out_seg, out_tri, out_tau, limit):
     """Fixed segments of 1 against posed triangles of 2; as :func:`_forward`."""
     n = 0
@@ -87,7 +88,7 @@ def _backward(segs1, tris2, r, tx, ty, tz, crossing, radius, out_seg, out_tri, o
     return n, fs, ft, fa
 
 
-@nb.njit(cache=True)
+@kernel
 def pose_engagement(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, r, tx, ty, tz):
     """Reciprocal engagement of one pose (row-major 9-tuple r and t).
 
@@ -110,7 +111,7 @@ def pose_engagement(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radi
     return fs, ft, fa, _backward(segs1, tris2, r, tx, ty, tz, crossing, radius_b, none_i, none_i, none_f, 0)[0] > 0
 
 
-@nb.njit(cache=True)
+@kernel
 def pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, r, tx, ty, tz):
     """(forward, backward) for one pose given as a row-major 9-tuple r and t."""
     d2 = tx * tx + ty * ty + tz * tz
@@ -125,7 +126,7 @@ def pose_crossings(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radiu
     return fwd, bwd
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, radius_f, radius_b, rotations,
                        translations):
     """(k,) forward and (k,) backward bools for poses (k, 3, 3), (k, 3)."""
@@ -139,7 +140,7 @@ def net_crossing_flags(segs1, tris1, segs2, tris2, reach_f, reach_b, crossing, r
     return fwd, bwd
 
 
-@nb.njit(cache=True)
+@kernel
 def _crossing_table(segs_fixed, tris_fixed, segs_moving, tris_moving, forward, crossing, radius, rotations,
                     translations):
     """Every crossing of every pose, in pose order: (pose, segment, triangle, tau)."""
@@ -179,7 +180,7 @@ def _crossing_table(segs_fixed, tris_fixed, segs_moving, tris_moving, forward, c
     return pose, seg, tri, tau
 
 
-@nb.njit(cache=True)
+@entry
 def net_crossing_table(segs1, tris1, segs2, tris2, crossing, radius_f, radius_b, rotations, translations):
     """All crossings, for detail queries (small k).
 

@@ -32,6 +32,7 @@ from meshstaple._kernels.geometry import (
     segment_triangle_dist2,
     triangle_solid_angle,
 )
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.rotations import ball_point, uniform_rotation
 from meshstaple._kernels.sampling import uniform
 
@@ -58,7 +59,7 @@ def matrix9(rot):
     return (rot[0, 0], rot[0, 1], rot[0, 2], rot[1, 0], rot[1, 1], rot[1, 2], rot[2, 0], rot[2, 1], rot[2, 2])
 
 
-@nb.njit(cache=True)
+@kernel
 def chain_min_dist2(segs1, segs2, r, tx, ty, tz, stop2):
     """Smallest squared centreline distance between chain 1 and posed chain 2.
 
@@ -85,7 +86,7 @@ def chain_min_dist2(segs1, segs2, r, tx, ty, tz, stop2):
     return best, bi, bj
 
 
-@nb.njit(cache=True)
+@entry
 def segment_spheres(segs):
     """(m, 5) per segment of (m, 2, 3): midpoint, half-length, and the larger |end point|."""
     m = segs.shape[0]
@@ -103,7 +104,7 @@ def segment_spheres(segs):
     return out
 
 
-@nb.njit(cache=True)
+@kernel
 def near_chain(segs1, sph2, tx, ty, tz, rho):
     """Can chain 2 with its reference point at t come closer than rho to chain 1?
 
@@ -122,7 +123,7 @@ def near_chain(segs1, sph2, tx, ty, tz, rho):
     return False
 
 
-@nb.njit(cache=True)
+@kernel
 def pairs_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho):
     """Is some segment pair closer than rho? Pairs whose bounding spheres are rho apart are skipped."""
     rho2 = rho * rho
@@ -146,7 +147,7 @@ def pairs_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho):
     return False
 
 
-@nb.njit(cache=True)
+@kernel
 def chains_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho, reach):
     """Do the capsule chains overlap (centreline distance < rho)?
 
@@ -161,7 +162,7 @@ def chains_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho, reach):
     return pairs_overlap(segs1, sph1, segs2, sph2, r, tx, ty, tz, rho)
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def capsule_distances(segs1, segs2, rotations, translations):
     """(k,) centreline distances for poses (k, 3, 3), (k, 3) [length]."""
     k = rotations.shape[0]
@@ -172,7 +173,7 @@ def capsule_distances(segs1, segs2, rotations, translations):
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def capsule_overlap_distances(segs1, segs2, rho, rotations, translations):
     """(k,) bool overlap and (k,) centreline distance [length] for poses (k, 3, 3), (k, 3).
 
@@ -192,7 +193,7 @@ def capsule_overlap_distances(segs1, segs2, rho, rotations, translations):
     return overlap, dist
 
 
-@nb.njit(cache=True)
+@kernel
 def uniform_pose_overlap(segs1, sph1, segs2, sph2, rho, reach, radius, u0, u1, u2, u3, u4, u5):
     """Overlap of the pose built from six uniforms: Haar rotation from u0..u2
     (:func:`~meshstaple._kernels.rotations.uniform_rotation`), translation
@@ -204,7 +205,7 @@ def uniform_pose_overlap(segs1, sph1, segs2, sph2, rho, reach, radius, u0, u1, u
     return pairs_overlap(segs1, sph1, segs2, sph2, uniform_rotation(u0, u1, u2), tx, ty, tz, rho)
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def capsule_overlaps_keyed(segs1, segs2, rho, reach, radius, key, n):
     """(n,) bool: overlap of n random poses whose uniforms are drawn in the kernel.
 
@@ -227,7 +228,7 @@ def capsule_overlaps_keyed(segs1, segs2, rho, reach, radius, key, n):
 # -- mesh helpers ----------------------------------------------------------------
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def winding_numbers(points, tris):
     """(k,) generalised winding numbers of points (k, 3) about the surface tris (t, 3, 3).
 
@@ -249,7 +250,7 @@ def winding_numbers(points, tris):
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def chain_mesh_clearance(segs, tris):
     """Smallest distance between segments (m, 2, 3) and triangles (t, 3, 3) [length]."""
     nt = tris.shape[0]

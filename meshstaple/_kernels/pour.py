@@ -38,6 +38,7 @@ import numpy as np
 
 from meshstaple._kernels.geometry import segment_segment_closest_xyz
 from meshstaple._kernels.intervals import pair_interval, prism_threshold
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.rotations import quat_to_matrix, uniform_rotation
 from meshstaple._kernels.sampling import uniform
 
@@ -68,7 +69,7 @@ def _pose(segs, r, cx, cy, cz, out):
             out[j, e, 2] = r[6] * x + r[7] * y + r[8] * z + cz
 
 
-@nb.njit(cache=True)
+@kernel
 def _inside(w, radius, wall):
     """Are all end points at least ``radius`` above the floor and inside the wall (capsules are convex)?"""
     lim = wall - radius
@@ -79,7 +80,7 @@ def _inside(w, radius, wall):
     return True
 
 
-@nb.njit(cache=True)
+@kernel
 def _wall_limit(w, radius, wall, ux, uy, uz, best):
     """Largest s <= best for which every end point moved by s u stays above the floor and inside the wall."""
     lim = wall - radius
@@ -112,7 +113,7 @@ def _apart(a, b, gap):
     return dx * dx + dy * dy + dz * dz >= g * g
 
 
-@nb.njit(cache=True)
+@kernel
 def _chain_impact(wa, wb, ux, uy, uz, rho, tau2, best, eps):
     """First s in [0, best) at which chain b moved by s u touches chain a; ``best`` if none.
 
@@ -135,7 +136,7 @@ def _chain_impact(wa, wb, ux, uy, uz, rho, tau2, best, eps):
     return best
 
 
-@nb.njit(cache=True)
+@kernel
 def _chains_overlap(wa, wb, rho):
     """Is some segment pair of the two world chains closer than rho?"""
     rho2 = rho * rho
@@ -152,7 +153,7 @@ def _chains_overlap(wa, wb, rho):
     return False
 
 
-@nb.njit(cache=True)
+@kernel
 def _fixed_impact(fixed, fixed_r, fixed_tau2, wb, radius, ux, uy, uz, best, eps):
     """First contact along u of chain b with any fixed capsule (radii ``fixed_r``)."""
     for k in range(fixed.shape[0]):
@@ -168,7 +169,7 @@ def _fixed_impact(fixed, fixed_r, fixed_tau2, wb, radius, ux, uy, uz, best, eps)
     return best
 
 
-@nb.njit(cache=True)
+@kernel
 def _fixed_overlap(fixed, fixed_r, wb, radius):
     for k in range(fixed.shape[0]):
         a = fixed[k]
@@ -190,7 +191,7 @@ def _cell(x, y, z, lo, h, nx, ny, nz):
     return (iz * ny + iy) * nx + ix
 
 
-@nb.njit(cache=True)
+@kernel
 def _insert(cells, count, where, c, i):
     k = count[c]
     if k >= cells.shape[1]:
@@ -201,7 +202,7 @@ def _insert(cells, count, where, c, i):
     return True
 
 
-@nb.njit(cache=True)
+@kernel
 def _remove(cells, count, where, i):
     c = where[i]
     k = count[c] - 1
@@ -212,7 +213,7 @@ def _remove(cells, count, where, i):
     count[c] = k
 
 
-@nb.njit(cache=True)
+@kernel
 def _neighbours(i, pos, cells, count, grid, cx, cy, cz, radius, out):
     """Particles other than i whose reference points lie within ``radius`` of c, into ``out``; their count.
 
@@ -235,7 +236,7 @@ def _neighbours(i, pos, cells, count, grid, cx, cy, cz, radius, out):
     return k
 
 
-@nb.njit(cache=True)
+@kernel
 def _blocked_along(i, world, pos, cells, count, grid, reach, wb, ux, uy, uz, length, rho, tau2, eps, near):
     """First contact of particle i (world chain ``wb``) moving by s u, s < length, with the other particles."""
     best = length
@@ -244,7 +245,7 @@ def _blocked_along(i, world, pos, cells, count, grid, reach, wb, ux, uy, uz, len
     return best
 
 
-@nb.njit(cache=True)
+@kernel
 def _overlaps_any(i, world, pos, cells, count, grid, reach, wb, cx, cy, cz, rho, near):
     """Does the chain ``wb`` of particle i, its reference point at c, overlap another particle?"""
     for k in range(_neighbours(i, pos, cells, count, grid, cx, cy, cz, reach, near)):
@@ -253,7 +254,7 @@ def _overlaps_any(i, world, pos, cells, count, grid, reach, wb, cx, cy, cz, rho,
     return False
 
 
-@nb.njit(cache=True)
+@kernel
 def _matmul9(a, b):
     out = np.empty(9)
     for r in range(3):
@@ -262,7 +263,7 @@ def _matmul9(a, b):
     return out
 
 
-@nb.njit(cache=True)
+@kernel
 def _move(i, u, temp, down, segs, radius, wall, zmax, fixed, fixed_r, fixed_tau2, world, rot, pos, cells, count,
           where, grid, reach, rho, tau2, eps, step, rot_step, wb, near):
     """One Monte Carlo move of particle i from the uniforms u[0..4]; returns (accepted, status).
@@ -323,14 +324,14 @@ def _move(i, u, temp, down, segs, radius, wall, zmax, fixed, fixed_r, fixed_tau2
     return True, OK
 
 
-@nb.njit(cache=True)
+@kernel
 def _uniforms(key, c0, k, out):
     for d in range(k):
         out[d] = uniform(key, c0 + np.uint64(d))
     return out
 
 
-@nb.njit(cache=True)
+@entry
 def pour(segs, radius, bounding, core, fixed, fixed_r, n, wall, start, settle, key_drop, key_moves, sweeps,
          temperature, step, zmax, cap):
     """Pour n copies of the chain ``segs`` (body frame, radius ``radius``) into the cylinder of radius ``wall``.
@@ -472,7 +473,7 @@ def pour(segs, radius, bounding, core, fixed, fixed_r, n, wall, start, settle, k
     return rot, pos, heights, accepted, OK
 
 
-@nb.njit(cache=True)
+@kernel
 def chain_gaps(segs, radius, rot, pos, pairs):
     """(P,) centreline distance minus rho = 2 radius of each pair (i, j) of posed copies of ``segs``.
 

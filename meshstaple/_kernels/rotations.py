@@ -13,8 +13,10 @@ import math
 import numba as nb
 import numpy as np
 
+from meshstaple._kernels.jit import entry, kernel
 
-@nb.njit(cache=True)
+
+@kernel
 def quat_to_matrix(w, x, y, z):
     """Rotation of the quaternion (w, x, y, z), normalised, as a row-major 9-tuple."""
     s = 2.0 / (w * w + x * x + y * y + z * z)
@@ -23,7 +25,7 @@ def quat_to_matrix(w, x, y, z):
             s * (x * z - y * w), s * (y * z + x * w), 1.0 - s * (x * x + y * y))
 
 
-@nb.njit(cache=True)
+@kernel
 def uniform_quaternion(u1, u2, u3):
     """Haar-uniform unit quaternion (w, x, y, z) from three uniforms in [0, 1).
 
@@ -37,14 +39,14 @@ def uniform_quaternion(u1, u2, u3):
     return b * math.cos(t3), a * math.sin(t2), a * math.cos(t2), b * math.sin(t3)
 
 
-@nb.njit(cache=True)
+@kernel
 def uniform_rotation(u1, u2, u3):
     """Haar-uniform rotation from three uniforms, as a row-major 9-tuple."""
     w, x, y, z = uniform_quaternion(u1, u2, u3)
     return quat_to_matrix(w, x, y, z)
 
 
-@nb.njit(cache=True)
+@kernel
 def ball_point(u1, u2, u3, radius):
     """Uniform point in the ball of ``radius`` about the origin from three uniforms.
 
@@ -57,7 +59,7 @@ def ball_point(u1, u2, u3, radius):
     return r * s * math.cos(phi), r * s * math.sin(phi), r * c
 
 
-@nb.njit(cache=True)
+@kernel
 def store_matrix(m, out):
     """Write the row-major 9-tuple m into out (3, 3)."""
     for a in range(3):
@@ -65,7 +67,7 @@ def store_matrix(m, out):
             out[a, b] = m[3 * a + b]
 
 
-@nb.njit(cache=True, parallel=True)
+@kernel(parallel=True)
 def uniform_rotations(u):
     """(k, 3) uniforms -> (k, 3, 3) Haar-uniform rotations (see :func:`uniform_quaternion`)."""
     out = np.empty((u.shape[0], 3, 3))
@@ -74,7 +76,7 @@ def uniform_rotations(u):
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def rotation_errors(rotations):
     """(k,) largest of |R^T R - I| (entrywise) and |det R - 1| for (k, 3, 3) matrices."""
     k = rotations.shape[0]

@@ -7,12 +7,12 @@ whose first argument is an instance of that class::
         cos_half: float
 
     @BOUNCES.rule("normal_cone", NormalCone, uniforms=2)
-    @nb.njit(cache=True)
+    @kernel
     def normal_cone(rule, key, counter, ...): ...
 
 Kernels call the family's operation (``bounce_direction(rule, ...)``), which
 numba resolves at compile time from the type of ``rule``: a run compiles only
-the rules it uses, and ``cache=True`` keeps working (each rule is a distinct
+the rules it uses, and the on-disk cache keeps working (each rule is a distinct
 argument type, not a function object). The call is typed as a call of the
 rule's kernel and lowered as one, so no forwarding function is compiled in
 between. Adding a rule is its parameter class, its kernel with the decorator,

@@ -14,6 +14,7 @@ import math
 import numba as nb
 import numpy as np
 
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.rotations import store_matrix, uniform_rotation
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
@@ -84,7 +85,7 @@ def euler_zyz(u1, u2, u3, out):
     out[2, 2] = cb
 
 
-@nb.njit(cache=True)
+@kernel
 def relative_rotation(mode, u1, u2, u3, bases, out, tmp):
     """Orientation of particle 2 in particle 1's body frame.
 
@@ -139,7 +140,7 @@ def sphere_direction(mode, u1, u2):
     return unit_vector(u1, u2)
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def rotations(key, n, ndim, offset, mode, bases):
     """(n, 3, 3) relative rotations from uniforms offset..offset+2 of each sample."""
     out = np.empty((n, 3, 3))
@@ -151,7 +152,7 @@ def rotations(key, n, ndim, offset, mode, bases):
     return out
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def uniforms(key, n, ndim):
     """(n, ndim) uniforms of the chunk, as the kernels see them."""
     out = np.empty((n, ndim))

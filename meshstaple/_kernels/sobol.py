@@ -28,6 +28,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from meshstaple._kernels.jit import entry
+
 DIGITS = 30  # at most 32 (the parity fold of scramble)
 # (primitive polynomial as bits, initial direction integers m_1..m_s); dimension 0 is van der Corput's
 _DIRECTIONS = ((1, ()), (3, (1,)), (7, (1, 3)), (11, (1, 3, 1)), (13, (1, 1, 1)), (19, (1, 1, 3, 3)),
@@ -96,7 +98,7 @@ def to_unit(x):
     return (x + 0.5) * _INV
 
 
-@nb.njit(cache=True)
+@entry
 def digit_block(columns, shift, start, count):
     """(count, dims) int64: points start..start+count-1 of one sequence as DIGITS-bit integers."""
     dims = columns.shape[0]

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from meshstaple._kernels.jit import entry
+
 
 @nb.njit(inline="always")
 def _add(total, comp, x):
@@ -25,7 +27,7 @@ def _add(total, comp, x):
     return t, comp
 
 
-@nb.njit(cache=True)
+@entry
 def moment_sums(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Column sums and the sums of products of columns of (n, w) ``values``, in sample order.
 

@@ -45,6 +45,7 @@ from meshstaple._kernels import capsules, meshes  # noqa: F401  (the engines' re
 from meshstaple._kernels.bounces import bounce_direction
 from meshstaple._kernels.crossings import CROSSINGS, branch_meets
 from meshstaple._kernels.engines import ENGINES, contact_frame, pair_contact, pair_engagement, pair_overlaps, pair_work
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.overlap import matrix9
 from meshstaple._kernels.shared import by_reference, reference_type, share
 from meshstaple._kernels.sampling import haar_rotation, relative_rotation, sphere_direction, uniform, unit_vector
@@ -296,7 +297,7 @@ def _put3(row, at, a, b, c):
     row[at + 2] = c
 
 
-@nb.njit(cache=True)
+@kernel
 def _engage(pair, smp, r, tx, ty, tz, ux, uy, uz, s, i, j, throw, contact, ints, row, drow):
     """Stage 4 of a throw that hits. If engaged and a bounce is needed, store the contact; True if engaged.
 
@@ -346,7 +347,7 @@ def _throw_row(row, ux, uy, uz, s, hit):
     row[_D_CONTACT] = s
 
 
-@nb.njit(cache=True)
+@kernel
 def _throws(c, key, pair, smp, r, tx, ty, tz, dset, engage, contacts, ints, detail):
     """The K throws of a placement; (hits, engaged, stored contacts, first throw's (s, i, j)).
 
@@ -382,7 +383,7 @@ def _throws(c, key, pair, smp, r, tx, ty, tz, dset, engage, contacts, ints, deta
     return hits, engaged, stored, s0, i0, j0
 
 
-@nb.njit(cache=True)
+@kernel
 def _direct(i, c, key, pair, smp, director, r, tx, ty, tz, dset, contacts, ints, first_throw, detail):
     """Placement weighting: a director uniform in Omega_v (uniform draws until one hits).
 
@@ -411,7 +412,7 @@ def _direct(i, c, key, pair, smp, director, r, tx, ty, tz, dset, contacts, ints,
     return False, False, 0
 
 
-@nb.njit(cache=True)
+@kernel
 def sample_placement(i, key, pair, smp, director, rot, tmp, dset, out, contacts, ints, detail):
     """Stages 1-4 of placement i.
 
@@ -527,7 +528,7 @@ def _trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, in
             out[n, TRAPPED] = out[n, TRAPPED] / K
 
 
-@nb.njit(cache=True, nogil=True)
+@entry(nogil=True)
 def stage_block(pair, smp, director, key, first, out, contacts, ints, owner, detail, per):
     """Stages 1-4 of placements first .. first + len(out) - 1; the rows ``out`` but their ``trapped``.
 
@@ -540,7 +541,7 @@ def stage_block(pair, smp, director, key, first, out, contacts, ints, owner, det
     return _stage_block(by_reference(pair), by_reference(smp), director, key, first, out, contacts, ints, owner, detail, per)
 
 
-@nb.njit(cache=True, nogil=True)
+@entry(nogil=True)
 def trap_block(pair, smp, director, bounce, trap, key, first, out, contacts, ints, owner, m, detail, per):
     """Stage 5 of the m stored contacts of :func:`stage_block`: fills the ``trapped`` column. Releases the GIL.
 
@@ -632,7 +633,7 @@ def tbt_detail(pair, smp, director, bounce, trap, key, first, n):
 # -- single-pose stage queries (tests, pictures) ----------------------------------------------
 
 
-@nb.njit(cache=True)
+@entry
 def overlaps_at(pair_tuple, rotation, translation):
     """Stage 2 at one pose, rotation (3, 3) and translation (3,)."""
     pair = by_reference(pair_tuple)
@@ -640,7 +641,7 @@ def overlaps_at(pair_tuple, rotation, translation):
     return placement_overlaps(pair, matrix9(rotation), t[0], t[1], t[2])
 
 
-@nb.njit(cache=True)
+@entry
 def throw_distances(pair_tuple, rotation, translation, directions, limit):
     """Stage 3 at one pose: (K,) distance to contact per unit direction (inf on a miss)."""
     pair = by_reference(pair_tuple)
@@ -653,7 +654,7 @@ def throw_distances(pair_tuple, rotation, translation, directions, limit):
     return out
 
 
-@nb.njit(cache=True)
+@entry
 def engaged_at(pair_tuple, rotation, translation):
     """Stage 4 at one pose: (engaged, segment of 2, triangle of 1) of the first forward crossing."""
     pair = by_reference(pair_tuple)
@@ -662,7 +663,7 @@ def engaged_at(pair_tuple, rotation, translation):
     return ok, fs, ft
 
 
-@nb.njit(cache=True)
+@entry
 def traps_at(pair_tuple, trap, rotation, translation, bounce_dirs):
     """Stage 5 at one engaged pose: (B,) bool, does each bounce direction trap? All False if not engaged."""
     pair = by_reference(pair_tuple)

@@ -42,6 +42,7 @@ import numpy as np
 
 from meshstaple._kernels.geometry import ray_sphere, segment_segment_closest_xyz
 from meshstaple._kernels.intervals import pair_interval, prism_threshold
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.overlap import chain_min_dist2, matrix9, pose_segment, segment_spheres
 
 @nb.njit(inline="always")
@@ -52,7 +53,7 @@ def _entry(lo, hi):
     return max(lo, 0.0)
 
 
-@nb.njit(cache=True)
+@entry
 def pair_thresholds(segs1, segs2, rho):
     """(m1, m2) squared prism thresholds tau^2 = (8 rho eps / L)^(2/3) per segment pair."""
     sph1 = segment_spheres(segs1)
@@ -64,7 +65,7 @@ def pair_thresholds(segs1, segs2, rho):
     return out
 
 
-@nb.njit(cache=True)
+@kernel
 def impact_setup(segs1, segs2, rho):
     """(sph1, sph2, tau2): the per-design arrays :func:`chain_impact` takes."""
     return segment_spheres(segs1), segment_spheres(segs2), pair_thresholds(segs1, segs2, rho)
@@ -83,7 +84,7 @@ def pair_ball(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z, ux, uy
                       0.5 * (a0z + a1z - b0z - b1z), half_a + half_b + rho)
 
 
-@nb.njit(cache=True)
+@kernel
 def pair_impact(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z,
                 ux, uy, uz, rho, half_a, half_b, tau2, best):
     """First s >= 0 with dist(A, B + s u) <= rho; inf if none before ``best``.
@@ -101,7 +102,7 @@ def pair_impact(a0x, a0y, a0z, a1x, a1y, a1z, b0x, b0y, b0z, b1x, b1y, b1z,
     return s if s < best else np.inf
 
 
-@nb.njit(cache=True)
+@kernel
 def chain_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho, reach):
     """Time of impact of posed chain 2 moving along u onto chain 1.
 
@@ -121,7 +122,7 @@ def chain_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho,
     return apart_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho)
 
 
-@nb.njit(cache=True)
+@kernel
 def apart_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho):
     """:func:`chain_impact` of chains known to be apart at s = 0 (no contact test at the start pose).
 
@@ -144,7 +145,7 @@ def apart_impact(segs1, sph1, segs2, sph2, tau2, r, tx, ty, tz, ux, uy, uz, rho)
     return best, bi, bj
 
 
-@nb.njit(cache=True)
+@kernel
 def impact_contact(segs1, segs2, r, tx, ty, tz, ux, uy, uz, s, i, j, r1):
     """Contact point on particle 1's surface and unit normal (1 -> 2) at translation s.
 
@@ -174,7 +175,7 @@ def impact_contact(segs1, segs2, r, tx, ty, tz, ux, uy, uz, s, i, j, r1):
     return px + r1 * nx, py + r1 * ny, pz + r1 * nz, nx, ny, nz
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def capsule_impacts(segs1, segs2, r1, r2, reach, rotations, translations, directions):
     """Time of impact, contact point and normal for k poses and directions.
 
@@ -204,7 +205,7 @@ def capsule_impacts(segs1, segs2, r1, r2, reach, rotations, translations, direct
     return dist, point, normal
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def capsule_impact_distances(segs1, segs2, rho, reach, rotations, translations, directions):
     """(k,) times of impact only (inf on a miss); arguments as :func:`capsule_impacts`."""
     k = rotations.shape[0]

@@ -45,6 +45,7 @@ import numpy as np
 
 from meshstaple._kernels.geometry import cross, dot
 from meshstaple._kernels.engines import edge_recontact, pair_contact, pair_escape
+from meshstaple._kernels.jit import kernel
 from meshstaple._kernels.overlap import pose_segment
 from meshstaple._kernels.rules import Family
 
@@ -74,7 +75,7 @@ def lost_engagement(pair, r, tx, ty, tz, bx, by, bz, los, his, start):
 # -- the crossing point of the first forward crossing ------------------------------
 
 
-@nb.njit(cache=True)
+@kernel
 def crossing_motion(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau):
     """Crossing point x(0) of branch ``fseg`` in the plane of net triangle ``ftri`` and its velocity x'(s).
 
@@ -96,7 +97,7 @@ def crossing_motion(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau):
     return p0x + ftau * ex, p0y + ftau * ey, p0z + ftau * ez, bx - f * ex, by - f * ey, bz - f * ez, True
 
 
-@nb.njit(cache=True)
+@kernel
 def nearest_corner(one, net, x, y, z):
     """Index of the enclosed corner of ``net`` nearest to (x, y, z); -1 if the net has none."""
     best = np.inf
@@ -131,7 +132,7 @@ class Sector(NamedTuple):
 
 
 @TRAPS.rule("blocked", Blocked)
-@nb.njit(cache=True)
+@kernel
 def blocked(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
     """s_c < s_e."""
     s_c = renewed_contact(pair, r, tx, ty, tz, bx, by, bz)
@@ -141,7 +142,7 @@ def blocked(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, s
 
 
 @TRAPS.rule("corner", Corner)
-@nb.njit(cache=True)
+@kernel
 def corner(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
     """x'(0) . (c - x(0)) > 0 for the nearest enclosed corner c."""
     x, y, z, vx, vy, vz, ok = crossing_motion(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau)
@@ -154,7 +155,7 @@ def corner(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, st
     return dot(vx, vy, vz, k[0] - x, k[1] - y, k[2] - z) > 0.0
 
 
-@nb.njit(cache=True)
+@kernel
 def _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
     """The common part of ``wedged`` and ``sector``: (s_c, x(0), x'(s), c) if blocked with a nearest corner c.
 
@@ -171,7 +172,7 @@ def _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los,
 
 
 @TRAPS.rule("wedged", Wedged)
-@nb.njit(cache=True)
+@kernel
 def wedged(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
     """s_c < s_e, and a pair that first touches again at s_c has its segment of 1 on the nearest corner."""
     s_c, x, y, z, vx, vy, vz, c = _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his,
@@ -182,7 +183,7 @@ def wedged(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, st
 
 
 @TRAPS.rule("sector", Sector)
-@nb.njit(cache=True)
+@kernel
 def sector(rule, pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his, start):
     """s_c < s_e, and x(s_c) lies in the Voronoi cell of the nearest corner among the net's corners."""
     s_c, x, y, z, vx, vy, vz, c = _blocked_near_corner(pair, r, tx, ty, tz, bx, by, bz, fseg, ftri, ftau, los, his,

@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import segment_segment_dist2
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.overlap import near_chain, pairs_overlap, segment_spheres
 from meshstaple._kernels.sampling import relative_rotation, uniform, unit_vector
 
@@ -35,7 +36,7 @@ def _rotate_segments(segs, R, out):
 BLOCK = 512
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def plain_hits(segs1, segs2, rho, radius, key, n, mode, bases):
     """Eq. (1): overlap indicator of n placements uniform in a ball of ``radius``.
 
@@ -102,7 +103,7 @@ def _perp(ax, ay, az):
     return ox / n, oy / n, oz / n
 
 
-@nb.njit(cache=True)
+@kernel
 def _capsule_point(px, py, pz, dx, dy, dz, length, rho, u1, u2, u3, u4):
     """Uniform point in the capsule of axis p + t d (unit d), t in [0, length].
 
@@ -127,7 +128,7 @@ def _capsule_point(px, py, pz, dx, dy, dz, length, rho, u1, u2, u3, u4):
     return px + end * dx + rr * ux, py + end * dy + rr * uy, pz + end * dz + rr * uz
 
 
-@nb.njit(cache=True)
+@kernel
 def piece_point(v0, a, b, rho, u1, u2, u3, u4):
     """Uniform point (x, y, z) in (parallelogram v0 + [0,1] a + [0,1] b) (+) Ball(rho).
 
@@ -252,7 +253,7 @@ def _outward(ex, ey, ez, nx, ny, nz):
     return ox / ln, oy / ln, oz / ln
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def union_samples(segs1, segs2, rho, key, n, mode, bases, mean_total):
     """Union (Karp-Luby-Madras) estimator of |U(R)|, one value per sample.
 

@@ -22,10 +22,10 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import segment_segment_closest_xyz
+from meshstaple._kernels.jit import entry, kernel
 from meshstaple._kernels.sampling import relative_rotation
 from meshstaple._kernels.sobol import sobol_digits, to_unit
 from meshstaple._kernels.vex import piece_point, piece_volume
@@ -35,7 +35,7 @@ POINT_DIMS = 5
 DIMS = ROTATION_DIMS + POINT_DIMS
 
 
-@nb.njit(cache=True, nogil=True)
+@entry(nogil=True)
 def union_scores(segs1, segs2, rho, columns, shifts, start, count, net, mode, bases, mean_total):
     """Per-rotation union score at points start..start+count-1 of each scramble.
 
@@ -90,7 +90,7 @@ def union_scores(segs1, segs2, rho, columns, shifts, start, count, net, mode, ba
     return out
 
 
-@nb.njit(cache=True)
+@kernel
 def _rotation_score(segs1, segs2, rho, R, sh, net, mean_total, rot2, geo, cum, sph):
     """The union score of one rotation R from its P points (scratch arrays rot2, geo, cum, sph)."""
     m1 = segs1.shape[0]

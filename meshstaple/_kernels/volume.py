@@ -8,9 +8,10 @@ import numba as nb
 import numpy as np
 
 from meshstaple._kernels.geometry import point_segment_dist2
+from meshstaple._kernels.jit import entry, kernel
 
 
-@nb.njit(cache=True)
+@kernel
 def _equidistant(x0, y0, z0, ux, uy, uz, a, b):
     """Least rho >= 0 at which x0 + rho u is as near segment [a, b] as rho; inf if none.
 
@@ -55,7 +56,7 @@ def _equidistant(x0, y0, z0, ux, uy, uz, a, b):
     return best
 
 
-@nb.njit(cache=True)
+@kernel
 def _owned_radius(segs, skip, x0, y0, z0, ux, uy, uz, r):
     """Largest rho <= r such that x0 + rho u is no closer to any competing segment.
 
@@ -103,7 +104,7 @@ def _owned_radius(segs, skip, x0, y0, z0, ux, uy, uz, r):
     return best
 
 
-@nb.njit(cache=True)
+@kernel
 def _perpendicular(ex, ey, ez):
     if abs(ex) < 0.9:
         fx, fy, fz = 1.0 - ex * ex, -ey * ex, -ez * ex
@@ -113,7 +114,7 @@ def _perpendicular(ex, ey, ez):
     return fx / n, fy / n, fz / n
 
 
-@nb.njit(cache=True, parallel=True)
+@entry(parallel=True)
 def union_volume_quadrature(segs, r, n, tasks, node_pos, node_axis, node_ref, node_phi0, node_dphi,
                             node_check, inc_ptr, inc_seg, inc_dir):
     """Volume of the union of capsules of radius r, by nearest-feature ownership.

@@ -1,0 +1,104 @@
+"""How a kernel is compiled: cached on disk, with a Python entry point only where Python calls it.
+
+Beside each kernel's machine code, numba compiles by default a CPython
+wrapper (which unboxes the arguments and boxes the result) and a C wrapper.
+Kernels calling each other use neither, and on the first run of the standard
+staple the wrappers were 2.8 MB of the 10.3 MB of LLVM IR compiled
+(docs/performance.md, "First run"). So a kernel is declared one of two ways:
+
+- :func:`entry`, for the few kernels that Python code of the package calls
+  (the stage blocks, the chunk sums, the V_ex scores): numba's usual
+  compile, wrappers and all;
+- :func:`kernel`, for everything kernels call: compiled without wrappers.
+
+A kernel without a wrapper has no machine-code entry point for Python, and
+numba would call a null pointer. :class:`Kernel` keeps a Python call working
+(tests call geometry primitives one at a time) by compiling, once per process
+and argument types, an uncached one-line kernel that calls it. That costs a
+compile on every run, so the package's own Python code calls only entries;
+``tests/test_compiling.py`` checks that a run compiles no such caller.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from typing import Any
+
+import numba as nb
+from numba.core import config
+from numba.core.registry import CPUDispatcher
+
+__all__ = ["PYTHON_CALLER", "Kernel", "entry", "kernel"]
+
+# The name of the one-line kernels through which Python calls a :class:`Kernel`.
+PYTHON_CALLER = "python_call"
+
+
+class Kernel(CPUDispatcher):
+    """A cached numba dispatcher compiled without the CPython and C wrappers.
+
+    Kernels call it natively, as any dispatcher. A call from Python binds the
+    arguments to the function's signature (defaults included) and goes
+    through an uncached kernel compiled for this dispatcher on the first such
+    call; numba then specialises that caller on the argument types as usual.
+    """
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        bound = self._signature().bind(*args, **kwargs)
+        bound.apply_defaults()
+        return self._python_caller()(*bound.args)
+
+    def _signature(self) -> inspect.Signature:
+        signature = self.__dict__.get("_py_signature")
+        if signature is None:
+            signature = self._py_signature = inspect.signature(self.py_func)
+        return signature
+
+    def _python_caller(self) -> CPUDispatcher:
+        caller = self.__dict__.get("_caller")
+        if caller is None:
+            caller = self._caller = _caller_of(self)
+        return caller
+
+
+def _caller_of(target: Kernel) -> CPUDispatcher:
+    """An uncached kernel, with wrappers, that calls ``target`` with its arguments."""
+
+    def python_call(*args):
+        return target(*args)
+
+    return nb.njit(python_call)
+
+
+def _options(options: dict[str, Any]) -> dict[str, Any]:
+    """numba's target options as ``nb.njit`` would set them."""
+    return {"nopython": True, "boundscheck": None, **options}
+
+
+def kernel(function: Callable | None = None, /, **options: Any) -> Any:
+    """Compile ``function`` for other kernels: cached, without Python or C wrappers.
+
+    Used bare (``@kernel``) or with numba's options (``@kernel(nogil=True)``).
+    A Python call still works, through :class:`Kernel`, at the cost of a
+    compile per process.
+    """
+
+    def decorate(function: Callable) -> Any:
+        if config.DISABLE_JIT:
+            return function
+        targetoptions = _options({**options, "no_cpython_wrapper": True, "no_cfunc_wrapper": True})
+        dispatcher = Kernel(py_func=function, locals={}, targetoptions=targetoptions)
+        dispatcher.enable_caching()
+        return dispatcher
+
+    return decorate if function is None else decorate(function)
+
+
+def entry(function: Callable | None = None, /, **options: Any) -> Any:
+    """Compile ``function`` for Python callers (and kernels): cached, numba's usual wrappers.
+
+    Used bare (``@entry``) or with numba's options (``@entry(nogil=True)``).
+    """
+    decorate = nb.njit(cache=True, **options)
+    return decorate if function is None else decorate(function)
