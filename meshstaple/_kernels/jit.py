@@ -3,7 +3,7 @@
 Beside each kernel's machine code, numba compiles by default a CPython
 wrapper (which unboxes the arguments and boxes the result) and a C wrapper.
 Kernels calling each other use neither, and on the first run of the standard
-staple the wrappers were 2.8 MB of the 10.3 MB of LLVM IR compiled
+staple the wrappers were 3.4 MB of the 10.3 MB of LLVM IR compiled
 (docs/performance.md, "First run"). So a kernel is declared one of two ways:
 
 - :func:`entry`, for the few kernels that Python code of the package calls
