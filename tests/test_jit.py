@@ -63,10 +63,10 @@ def test_a_kernel_has_no_python_or_c_entry_point_and_an_entry_has_both():
 def test_a_kernel_called_from_a_kernel_compiles_no_python_caller():
     listener = CompileNames()
     with event.install_listener("numba:compile", listener):
-        assert twice_halved(np.float32(1.5)) == 1.5  # compiled here, or loaded from the cache
-    assert [str(sig) for sig in halved.signatures] == ["(float32,)"]  # reached natively, for the entry's types
+        assert twice_halved(np.float32(1.5)) == 1.5  # compiled here, or loaded from the cache with halved inside
     assert "_caller" not in vars(halved)  # no Python caller built
     assert not [name for name in listener.names if PYTHON_CALLER in name]
+    # (with an empty cache, the first-run tests check the same of the package's run: test_aside, test_compiling)
 
 
 def test_with_jit_disabled_both_decorators_return_the_function(monkeypatch):
