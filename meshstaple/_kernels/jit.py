@@ -15,8 +15,10 @@ A kernel without a wrapper has no machine-code entry point for Python, and
 numba would call a null pointer. :class:`Kernel` keeps a Python call working
 (tests call geometry primitives one at a time) by compiling, once per process
 and argument types, an uncached one-line kernel that calls it. That costs a
-compile on every run, so the package's own Python code calls only entries;
-``tests/test_compiling.py`` checks that a run compiles no such caller.
+compile on every run, so the package's own Python code calls only entries:
+``tests/test_jit.py`` reads every call in it, and the first-run tests
+(``tests/test_aside.py``, ``tests/test_compiling.py``) check that a run
+compiles no such caller.
 """
 
 from __future__ import annotations
