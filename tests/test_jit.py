@@ -6,6 +6,7 @@ import importlib.util
 import pkgutil
 from pathlib import Path
 
+import numba as nb
 import numpy as np
 import pytest
 from numba import float64
@@ -13,7 +14,7 @@ from numba.core import config, event
 
 import meshstaple
 from meshstaple._kernels import geometry
-from meshstaple._kernels.jit import PYTHON_CALLER, Kernel, entry, kernel
+from meshstaple._kernels.jit import Kernel, _options, entry, kernel
 from tests.compile_log import CompileNames
 
 
@@ -27,12 +28,15 @@ def fill(out, value):
     out[:] = value
 
 
-@kernel
-def halved(x):
+def _halved(x):
     return 0.5 * x
 
 
-@entry
+# uncached, so that their compiles happen in every run of the test, whatever the cache holds
+halved = Kernel(py_func=_halved, locals={}, targetoptions=_options({"no_cpython_wrapper": True, "no_cfunc_wrapper": True}))
+
+
+@nb.njit
 def twice_halved(x):
     return 2.0 * halved(x)
 
@@ -60,13 +64,14 @@ def test_a_kernel_has_no_python_or_c_entry_point_and_an_entry_has_both():
     assert geometry.dot(1.0, 2.0, 3.0, 4.0, 5.0, 6.0) == 32.0
 
 
-def test_a_kernel_called_from_a_kernel_compiles_no_python_caller():
+def test_a_kernel_called_from_a_kernel_is_compiled_natively_with_no_python_caller():
     listener = CompileNames()
     with event.install_listener("numba:compile", listener):
-        assert twice_halved(np.float32(1.5)) == 1.5  # compiled here, or loaded from the cache with halved inside
-    assert "_caller" not in vars(halved)  # no Python caller built
-    assert not [name for name in listener.names if PYTHON_CALLER in name]
-    # (with an empty cache, the first-run tests check the same of the package's run: test_aside, test_compiling)
+        assert twice_halved(np.float32(1.5)) == 1.5
+    assert listener.names == ["twice_halved", "_halved"]  # the caller, then the kernel inside its compile
+    assert [str(sig) for sig in halved.signatures] == ["(float32,)"]
+    assert halved(np.float32(3.0)) == 1.5  # and Python can still call it, through a caller of its own
+    assert [str(sig) for sig in halved._caller.signatures] == ["(UniTuple(float32, 1),)"]
 
 
 def test_with_jit_disabled_both_decorators_return_the_function(monkeypatch):
@@ -83,18 +88,37 @@ def test_with_jit_disabled_both_decorators_return_the_function(monkeypatch):
 def _kernel_calls(path: Path, module) -> list[str]:
     """Calls written in ``module``'s Python code of a :class:`Kernel`: by name, or as an attribute of a kernels module.
 
-    Inside the kernels package only functions that are not themselves compiled count (a kernel calling a
-    kernel is a native call). Calls through a variable are not seen here; the first-run tests catch those
-    on the paths they run (test_aside, test_compiling).
+    Names are resolved through the file's imports (those inside functions too) and its module's globals,
+    attribute chains followed. Inside the kernels package only functions that are not themselves compiled
+    count (a kernel calling a kernel is a native call). Calls through a variable are not seen here; the
+    first-run tests catch those on the paths they run (test_aside, test_compiling).
     """
     tree = ast.parse(path.read_text())
     found = []
+    imported = {}  # names bound by an import anywhere in the file, inside functions too
+
+    def load(name, package=None):
+        try:
+            return importlib.import_module(name, package)
+        except ImportError:  # an optional dependency this machine lacks holds no kernel of ours
+            return None
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                whole = load(alias.name)
+                imported[alias.asname or alias.name.split(".")[0]] = whole if alias.asname else load(
+                    alias.name.split(".")[0])
+        elif isinstance(node, ast.ImportFrom):
+            source = load("." * node.level + (node.module or ""), module.__package__)
+            for alias in node.names:
+                imported[alias.asname or alias.name] = getattr(source, alias.name, None)
 
     def target(node):
         if isinstance(node, ast.Name):
-            return getattr(module, node.id, None)
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
-            return getattr(getattr(module, node.value.id, None), node.attr, None)
+            return imported.get(node.id, getattr(module, node.id, None))
+        if isinstance(node, ast.Attribute):
+            return getattr(target(node.value), node.attr, None)
         return None
 
     def visit(node, compiled):
@@ -116,12 +140,17 @@ def _is_jit_decorator(decorator) -> bool:
 
 
 _PLANTED = """
+import meshstaple._kernels.geometry
 from meshstaple._kernels import geometry
 from meshstaple._kernels.geometry import dot, point_segment_dist2
 from meshstaple._kernels.jit import kernel
 
 def python_side(x):
     return geometry.dot(x, x, x, 1.0, 1.0, 1.0) + dot(x, 0.0, 0.0, 1.0, 0.0, 0.0) + point_segment_dist2(*[x] * 9)
+
+def local_import(x):
+    from meshstaple._kernels.geometry import cross as across
+    return across(x, x, x, 1.0, 1.0, 1.0), meshstaple._kernels.geometry.dot(x, x, x, x, x, x)
 
 @kernel
 def compiled_side(x):
@@ -135,7 +164,8 @@ def test_the_call_finder_sees_python_calls_of_kernels_and_not_calls_inside_kerne
     spec = importlib.util.spec_from_file_location("planted", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    assert _kernel_calls(path, module) == ["planted:7 geometry.dot", "planted:7 dot"]  # an entry is not reported
+    assert _kernel_calls(path, module) == ["planted:8 geometry.dot", "planted:8 dot", "planted:12 across",
+                                           "planted:12 meshstaple._kernels.geometry.dot"]  # an entry is not reported
 
 
 def test_the_package_calls_only_entries_from_python():

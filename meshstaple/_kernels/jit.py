@@ -28,6 +28,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numba as nb
+from numba import extending
 from numba.core import config
 from numba.core.registry import CPUDispatcher
 
@@ -65,12 +66,12 @@ class Kernel(CPUDispatcher):
 
 
 def _caller_of(target: Kernel) -> CPUDispatcher:
-    """An uncached kernel, with wrappers, that calls ``target`` with its arguments."""
+    """An uncached kernel, with wrappers, that calls ``target`` with its arguments (releasing the GIL if it does)."""
 
     def python_call(*args):
         return target(*args)
 
-    return nb.njit(python_call)
+    return nb.njit(nogil=bool(target.targetoptions.get("nogil", False)))(python_call)
 
 
 def _options(options: dict[str, Any]) -> dict[str, Any]:
@@ -78,19 +79,23 @@ def _options(options: dict[str, Any]) -> dict[str, Any]:
     return {"nopython": True, "boundscheck": None, **options}
 
 
-def kernel(function: Callable | None = None, /, **options: Any) -> Any:
+def kernel(function: Callable | None = None, /, *, locals: dict[str, Any] | None = None, **options: Any) -> Any:
     """Compile ``function`` for other kernels: cached, without Python or C wrappers.
 
-    Used bare (``@kernel``) or with numba's options (``@kernel(nogil=True)``).
-    A Python call still works, through :class:`Kernel`, at the cost of a
-    compile per process.
+    Used bare (``@kernel``) or with numba's options (``@kernel(nogil=True)``,
+    ``@kernel(locals={"n": nb.int64})``). A Python call still works, through
+    :class:`Kernel`, at the cost of a compile per process (and the function's
+    defaults are passed as values, so a kernel with defaults gets a
+    specialisation of its own for Python callers).
     """
 
     def decorate(function: Callable) -> Any:
         if config.DISABLE_JIT:
             return function
+        if extending.is_jitted(function) or not inspect.isfunction(function):
+            raise TypeError(f"kernel: expected a Python function, got {function!r}")
         targetoptions = _options({**options, "no_cpython_wrapper": True, "no_cfunc_wrapper": True})
-        dispatcher = Kernel(py_func=function, locals={}, targetoptions=targetoptions)
+        dispatcher = Kernel(py_func=function, locals=dict(locals or {}), targetoptions=targetoptions)
         dispatcher.enable_caching()
         return dispatcher
 

@@ -615,7 +615,7 @@ def _walk(tree1, root1, tree2, root2, r, tx, ty, tz, ux, uy, uz, grow, mode, los
     return -1, -1, count
 
 
-@kernel
+@entry
 def soups_meet(tree1, tree2, r, tx, ty, tz, grow, strict, segs, r_out, tau_out):
     """Does posed soup 2 meet soup 1: some triangle pair whose interval along x holds s = 0?
 
