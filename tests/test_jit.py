@@ -28,6 +28,14 @@ def fill(out, value):
     out[:] = value
 
 
+@kernel(nogil=True)
+def summed(values):
+    total = 0.0
+    for v in values:
+        total += v
+    return total
+
+
 def _halved(x):
     return 0.5 * x
 
@@ -50,6 +58,25 @@ def test_a_python_call_of_a_kernel_binds_its_arguments_as_the_function_does():
     assert out.tolist() == [7.0, 7.0, 7.0]
     with pytest.raises(TypeError):
         scaled(1.0, 2.0, 3.0)
+
+
+def test_a_python_call_of_a_nogil_kernel_releases_the_gil_as_the_kernel_does():
+    assert summed(np.ones(4)) == 4.0
+    assert summed._caller.targetoptions["nogil"] is True
+    assert scaled._caller.targetoptions.get("nogil", False) is False
+
+
+def test_kernel_takes_numba_locals_and_refuses_what_is_not_a_python_function():
+    def count(n):
+        k = 0
+        for _ in range(n):
+            k += 1
+        return k
+
+    counted = kernel(locals={"k": nb.int64})(count)
+    assert counted.locals == {"k": nb.int64}
+    with pytest.raises(TypeError, match="expected a Python function"):
+        kernel(counted)
 
 
 def test_a_kernel_has_no_python_or_c_entry_point_and_an_entry_has_both():
