@@ -3,6 +3,8 @@
 
 from numba.core import event
 
+from meshstaple._kernels.jit import PYTHON_CALLER
+
 RECORD_COMPILES = """
 import contextlib, io, json, sys
 from numba.core import event
@@ -21,6 +23,11 @@ def compiled_twice(names: list[str]) -> list[str]:
     """
     ours = [name for name in names if "<locals>" not in name]
     return sorted(name for name in set(ours) if ours.count(name) > 1)
+
+
+def python_callers(names: list[str]) -> list[str]:
+    """The recorded compiles that were Python callers of a wrapper-less kernel (:mod:`meshstaple._kernels.jit`)."""
+    return [name for name in names if PYTHON_CALLER in name]
 
 
 class CompileNames(event.Listener):

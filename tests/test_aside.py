@@ -12,11 +12,10 @@ from pathlib import Path
 import numba
 import pytest
 
-from meshstaple._kernels.jit import PYTHON_CALLER
 from meshstaple.model import aside
 from meshstaple.model.aside import CompileAside
 from meshstaple.model.tbt import ThrowBounceTangle
-from tests.compile_log import RECORD_COMPILES, compiled_twice
+from tests.compile_log import RECORD_COMPILES, compiled_twice, python_callers
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -81,7 +80,7 @@ def test_on_a_first_run_the_helper_compiles_the_trap_stage_and_this_process_load
     assert {"stage_block", "sample_placement", "_throws", "piece_point"} <= set(cold["compiles"])
     assert not {"trap_block", "sector", "crossing_escape", "moment_sums"} & set(cold["compiles"])
     assert warm["compiles"] == []
-    assert not [name for name in cold["compiles"] if PYTHON_CALLER in name]  # Python called entries only (jit.py)
+    assert python_callers(cold["compiles"]) == []  # Python called entries only (jit.py)
     results = [json.loads((tmp_path / f"run{k}.json").read_text())["results"] for k in range(2)]
     assert results[0] == results[1]
 

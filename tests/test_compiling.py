@@ -10,8 +10,7 @@ import numba
 from numba.core import event
 
 from meshstaple._kernels.compiling import MESSAGE, _Announcer
-from meshstaple._kernels.jit import PYTHON_CALLER
-from tests.compile_log import RECORD_COMPILES, compiled_twice
+from tests.compile_log import RECORD_COMPILES, compiled_twice, python_callers
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,7 +75,7 @@ def test_vex_alone_compiles_no_tbt_kernel_and_announces_exactly_its_compiles():
     assert res["code"] == 0
     assert res["tbt_compiled"] == []
     assert compiled_twice(res["compiles"]) == []  # no kernel compiled a second time, e.g. for a literal argument
-    assert not [name for name in res["compiles"] if PYTHON_CALLER in name]  # Python called entries only (jit.py)
+    assert python_callers(res["compiles"]) == []  # Python called entries only (jit.py)
     lines = [ln for ln in res["stderr"].splitlines() if MESSAGE in ln]
     assert len(lines) == (1 if res["compiles"] else 0)
     # the table says how much of the wall time went to compiling, exactly when there was a compile

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Callable
+from functools import cached_property
 from typing import Any
 
 import numba as nb
@@ -48,21 +49,17 @@ class Kernel(CPUDispatcher):
     """
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
-        bound = self._signature().bind(*args, **kwargs)
+        bound = self._py_signature.bind(*args, **kwargs)
         bound.apply_defaults()
-        return self._python_caller()(*bound.args)
+        return self._caller(*bound.args)
 
-    def _signature(self) -> inspect.Signature:
-        signature = self.__dict__.get("_py_signature")
-        if signature is None:
-            signature = self._py_signature = inspect.signature(self.py_func)
-        return signature
+    @cached_property
+    def _py_signature(self) -> inspect.Signature:
+        return inspect.signature(self.py_func)
 
-    def _python_caller(self) -> CPUDispatcher:
-        caller = self.__dict__.get("_caller")
-        if caller is None:
-            caller = self._caller = _caller_of(self)
-        return caller
+    @cached_property
+    def _caller(self) -> CPUDispatcher:
+        return _caller_of(self)
 
 
 def _caller_of(target: Kernel) -> CPUDispatcher:
