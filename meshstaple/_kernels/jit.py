@@ -9,7 +9,9 @@ staple the wrappers were 3.4 MB of the 10.3 MB of LLVM IR compiled
 - :func:`entry`, for the few kernels that Python code of the package calls
   (the stage blocks, the chunk sums, the V_ex scores): numba's usual
   compile, wrappers and all;
-- :func:`kernel`, for everything kernels call: compiled without wrappers.
+- :func:`kernel`, for everything kernels call: compiled without wrappers,
+  into a code library that keeps its IR for the callers and is never made
+  machine code on its own (:mod:`meshstaple._kernels.linking`).
 
 A kernel without a wrapper has no machine-code entry point for Python, and
 numba would call a null pointer. :class:`Kernel` keeps a Python call working
@@ -33,6 +35,8 @@ from numba import extending
 from numba.core import config
 from numba.core.registry import CPUDispatcher
 
+from meshstaple._kernels.linking import KernelCache, KernelPipeline
+
 __all__ = ["PYTHON_CALLER", "Kernel", "entry", "kernel"]
 
 # The name of the one-line kernels through which Python calls a :class:`Kernel`.
@@ -40,13 +44,20 @@ PYTHON_CALLER = "python_call"
 
 
 class Kernel(CPUDispatcher):
-    """A cached numba dispatcher compiled without the CPython and C wrappers.
+    """A cached numba dispatcher compiled without the CPython and C wrappers, into a linked library.
 
     Kernels call it natively, as any dispatcher. A call from Python binds the
     arguments to the function's signature (defaults included) and goes
     through an uncached kernel compiled for this dispatcher on the first such
     call; numba then specialises that caller on the argument types as usual.
     """
+
+    def __init__(self, py_func: Callable, locals: dict[str, Any] | None = None,
+                 targetoptions: dict[str, Any] | None = None):
+        super().__init__(py_func, locals=locals, targetoptions=targetoptions, pipeline_class=KernelPipeline)
+
+    def enable_caching(self) -> None:
+        self._cache = KernelCache(self.py_func)
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         bound = self._py_signature.bind(*args, **kwargs)
