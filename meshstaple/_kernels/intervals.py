@@ -63,7 +63,7 @@ def triangle_edge(k, ax, ay, az, bx, by, bz, cx, cy, cz):
     return cx, cy, cz, ax, ay, az
 
 
-@nb.njit(inline="always")
+@kernel
 def _hull(lo, hi, l, h):
     """Hull of [lo, hi] and a piece [l, h] (skipped when empty)."""
     if l <= h:

@@ -37,7 +37,7 @@ from meshstaple._kernels.rotations import ball_point, uniform_rotation
 from meshstaple._kernels.sampling import uniform
 
 
-@nb.njit(inline="always")
+@kernel
 def pose_point(r, tx, ty, tz, x, y, z):
     """R (x, y, z) + t for a row-major 9-tuple R."""
     return (r[0] * x + r[1] * y + r[2] * z + tx,
@@ -45,7 +45,7 @@ def pose_point(r, tx, ty, tz, x, y, z):
             r[6] * x + r[7] * y + r[8] * z + tz)
 
 
-@nb.njit(inline="always")
+@kernel
 def pose_segment(r, tx, ty, tz, seg):
     """End points of segment ``seg`` (2, 3) posed by (r, t), as a 6-tuple."""
     q0x, q0y, q0z = pose_point(r, tx, ty, tz, seg[0, 0], seg[0, 1], seg[0, 2])
@@ -53,7 +53,7 @@ def pose_segment(r, tx, ty, tz, seg):
     return q0x, q0y, q0z, q1x, q1y, q1z
 
 
-@nb.njit(inline="always")
+@kernel
 def matrix9(rot):
     """(3, 3) array -> row-major 9-tuple."""
     return (rot[0, 0], rot[0, 1], rot[0, 2], rot[1, 0], rot[1, 1], rot[1, 2], rot[2, 0], rot[2, 1], rot[2, 2])

@@ -38,7 +38,7 @@ def chunk_key(seed: int, chunk: int, stream: int = 0) -> np.uint64:
     return ss.generate_state(1, dtype=np.uint64)[0]
 
 
-@nb.njit(inline="always")
+@kernel
 def uniform(key, counter):
     """Uniform double in [0, 1) for a (key, counter) pair."""
     z = key + (np.uint64(counter) + np.uint64(1)) * _GAMMA
@@ -119,7 +119,7 @@ def relative_rotation(mode, u1, u2, u3, bases, out, tmp):
             out[i, j] = b1[0, i] * tmp[0, j] + b1[1, i] * tmp[1, j] + b1[2, i] * tmp[2, j]
 
 
-@nb.njit(inline="always")
+@kernel
 def unit_vector(u1, u2):
     """Uniform unit vector from two uniforms."""
     z = 2.0 * u1 - 1.0

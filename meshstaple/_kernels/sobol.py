@@ -28,7 +28,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from meshstaple._kernels.jit import entry
+from meshstaple._kernels.jit import entry, kernel
 
 DIGITS = 30  # at most 32 (the parity fold of scramble)
 # (primitive polynomial as bits, initial direction integers m_1..m_s); dimension 0 is van der Corput's
@@ -92,7 +92,7 @@ def sobol_digits(columns, shift, n, d):
     return x
 
 
-@nb.njit(inline="always")
+@kernel
 def to_unit(x):
     """A DIGITS-bit integer read at the middle of its cell in [0, 1)."""
     return (x + 0.5) * _INV
