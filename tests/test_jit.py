@@ -14,7 +14,7 @@ from numba.core import config, event
 
 import meshstaple
 from meshstaple._kernels import geometry
-from meshstaple._kernels.jit import Kernel, _options, entry, kernel
+from meshstaple._kernels.jit import Kernel, entry, kernel
 from tests.compile_log import CompileNames
 
 
@@ -41,7 +41,7 @@ def _halved(x):
 
 
 # uncached, so that their compiles happen in every run of the test, whatever the cache holds
-halved = Kernel(py_func=_halved, locals={}, targetoptions=_options({"no_cpython_wrapper": True, "no_cfunc_wrapper": True}))
+halved = Kernel(_halved)
 
 
 @nb.njit

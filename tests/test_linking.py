@@ -11,15 +11,9 @@ import pytest
 from numba import float64
 
 from meshstaple._kernels import sampling, vex
-from meshstaple._kernels.jit import Kernel, _options
+from meshstaple._kernels.jit import Kernel
 from meshstaple._kernels.linking import LinkedLibrary
 from tests.compile_log import RECORD_COMPILES
-
-
-def _uncached_kernel(function):
-    """A :class:`Kernel` of its own, compiled in this process whatever the cache holds."""
-    return Kernel(py_func=function, locals={}, targetoptions=_options({"no_cpython_wrapper": True,
-                                                                         "no_cfunc_wrapper": True}))
 
 
 def test_a_kernel_is_ir_for_its_callers_and_has_no_machine_code_of_its_own():
@@ -28,7 +22,7 @@ def test_a_kernel_is_ir_for_its_callers_and_has_no_machine_code_of_its_own():
             raise ValueError("negative side", x)  # its exception boxes x through the kernel's environment
         return x * x * x
 
-    cubed = _uncached_kernel(cube)
+    cubed = Kernel(cube)  # uncached: compiled in this process whatever the cache holds
     cubed.compile((float64,))
     compiled = cubed.overloads[(float64,)]
     library = compiled.library

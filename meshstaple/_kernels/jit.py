@@ -44,17 +44,20 @@ PYTHON_CALLER = "python_call"
 
 
 class Kernel(CPUDispatcher):
-    """A cached numba dispatcher compiled without the CPython and C wrappers, into a linked library.
+    """A numba dispatcher compiled without the CPython and C wrappers, into a linked library.
 
-    Kernels call it natively, as any dispatcher. A call from Python binds the
-    arguments to the function's signature (defaults included) and goes
-    through an uncached kernel compiled for this dispatcher on the first such
-    call; numba then specialises that caller on the argument types as usual.
+    Cached on disk when :func:`kernel` makes it. Kernels call it natively,
+    as any dispatcher. A call from Python binds the arguments to the
+    function's signature (defaults included) and goes through an uncached
+    kernel compiled for this dispatcher on the first such call; numba then
+    specialises that caller on the argument types as usual.
     """
 
     def __init__(self, py_func: Callable, locals: dict[str, Any] | None = None,
                  targetoptions: dict[str, Any] | None = None):
-        super().__init__(py_func, locals=locals, targetoptions=targetoptions, pipeline_class=KernelPipeline)
+        targetoptions = {"nopython": True, "boundscheck": None, **(targetoptions or {}),
+                         "no_cpython_wrapper": True, "no_cfunc_wrapper": True}  # as nb.njit sets them, wrappers off
+        super().__init__(py_func, locals=locals or {}, targetoptions=targetoptions, pipeline_class=KernelPipeline)
 
     def enable_caching(self) -> None:
         self._cache = KernelCache(self.py_func)
@@ -82,11 +85,6 @@ def _caller_of(target: Kernel) -> CPUDispatcher:
     return nb.njit(nogil=bool(target.targetoptions.get("nogil", False)))(python_call)
 
 
-def _options(options: dict[str, Any]) -> dict[str, Any]:
-    """numba's target options as ``nb.njit`` would set them."""
-    return {"nopython": True, "boundscheck": None, **options}
-
-
 def kernel(function: Callable | None = None, /, *, locals: dict[str, Any] | None = None, **options: Any) -> Any:
     """Compile ``function`` for other kernels: cached, without Python or C wrappers.
 
@@ -102,8 +100,7 @@ def kernel(function: Callable | None = None, /, *, locals: dict[str, Any] | None
             return function
         if extending.is_jitted(function) or not inspect.isfunction(function):
             raise TypeError(f"kernel: expected a Python function, got {function!r}")
-        targetoptions = _options({**options, "no_cpython_wrapper": True, "no_cfunc_wrapper": True})
-        dispatcher = Kernel(py_func=function, locals=dict(locals or {}), targetoptions=targetoptions)
+        dispatcher = Kernel(py_func=function, locals=dict(locals or {}), targetoptions=options)
         dispatcher.enable_caching()
         return dispatcher
 

@@ -86,8 +86,7 @@ class LinkedLibrary(JITCodeLibrary):
         library = cls(codegen, name)
         library._final_module = ll.parse_bitcode(bitcode)
         library._shared_module = library._final_module
-        library._add_environments()
-        library._finalized = True
+        library._finalize_final_module()
         return library
 
 
